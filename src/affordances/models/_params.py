@@ -50,7 +50,10 @@ class AffordanceParams:
         (the back of the knee, ``knee_back``) must reach past the seat's front edge,
         less this slack (cushions give, calves tolerate an edge): a seat deeper than
         the thighs (a 0.7 m deep bench before a footboard) is sat on without leaning
-        back. ``inf`` turns the rule off.
+        back. 0.15 m lets a sofa's 0.55-0.65 m deep soft seat count for a body with
+        0.49 m thighs (adult-50), as people do lean back on sofas; 0.08 m rejected
+        a third of the synthetic sofas' backrests and changed nothing on the ``paper``
+        set. ``inf`` turns the rule off.
     clearance_m : (float, float)
         Not in the paper. The seated trunk needs room: between these heights above
         the seat, a column of ``clearance_radius_m`` around the seat's centre must be
@@ -75,7 +78,7 @@ class AffordanceParams:
     horizontal_tol_deg: float = 15.0
     vertical_tol_deg: float = 60.0
     forward_tilt_tol_deg: float = 10.0
-    knee_slack_m: float = 0.08
+    knee_slack_m: float = 0.15
     clearance_m: tuple = (0.25, 0.75)
     clearance_radius_m: float = 0.10
     backrest_gap_m: float = 0.25
