@@ -109,6 +109,28 @@ def test_one_environment_serves_many_parameter_sets():
     assert loose.affordances[WITH_BACKREST] is True
 
 
+def test_a_sofa_deep_seat_affords_leaning_back_and_a_deeper_bench_does_not():
+    # a two-seat sofa 0.60 m deep: the calves take the front edge (knee slack 0.15 m for
+    # 0.49 m thighs); a 0.67 m deep bench is sat on without leaning back
+    rng = np.random.default_rng(12)
+    env = build_environment(scenes.world_cloud(
+        scenes.floor(rng), scenes.chair(rng, x=1.4, seat=(1.2, 0.60), back_h=0.45)), up=UP)
+    body = resolve_body("adult-50")
+    sofa = detect_in_environment(env, AffordanceParams(), body)
+    assert sofa.affordances[WITH_BACKREST] is True
+    assert {d.affordance for d in sofa.detections} == {WITH_BACKREST}
+    tight = detect_in_environment(env, AffordanceParams(knee_slack_m=0.08), body)
+    assert tight.affordances == {WITHOUT_BACKREST: True, WITH_BACKREST: False}
+    assert any("seat too deep to lean back" in r for rep in tight.reports
+               if rep.role == "backrest" for r in rep.reasons)
+    env = build_environment(scenes.world_cloud(
+        scenes.floor(rng), scenes.chair(rng, x=1.4, seat=(1.2, 0.67), back_h=0.45)), up=UP)
+    deep = detect_in_environment(env, AffordanceParams(), body)
+    assert deep.affordances == {WITHOUT_BACKREST: True, WITH_BACKREST: False}
+    assert any("seat too deep to lean back" in r for rep in deep.reports
+               if rep.role == "backrest" for r in rep.reasons)
+
+
 def test_a_smaller_body_reaches_a_lower_seat():
     rng = np.random.default_rng(7)
     cloud = scenes.world_cloud(scenes.floor(rng), scenes.stool(rng, seat_h=0.64))
