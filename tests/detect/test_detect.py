@@ -131,26 +131,6 @@ def test_a_sofa_deep_seat_affords_leaning_back_and_a_deeper_bench_does_not():
                if rep.role == "backrest" for r in rep.reasons)
 
 
-def test_one_back_behind_two_cushions_serves_both():
-    # a sofa segmented cushion by cushion: each 0.50 m cushion alone is one seat, the
-    # single 1.2 m back behind them is too wide for one seat but not for the row
-    rng = np.random.default_rng(13)
-    cushions = [scenes.box_surface(rng, [1.2, y0, 0.40], [1.75, y0 + 0.50, top])
-                for y0, top in ((-0.56, 0.44), (0.06, 0.42))]  # a seam, one cushion sags
-    back = scenes.tilted_panel(rng, [1.78, 0.0, 0.47], 1.16, 0.45, 10.0, facing=[-1, 0, 0])
-    front = scenes.box_surface(rng, [1.2, -0.6, 0.0], [1.25, 0.6, 0.40])
-    env = build_environment(scenes.world_cloud(scenes.floor(rng), *cushions, back, front),
-                            up=UP)
-    body = resolve_body("adult-50")
-    row = detect_in_environment(env, AffordanceParams(), body)
-    assert [d.affordance for d in row.detections] == [WITH_BACKREST, WITH_BACKREST]
-    assert sorted(round(d.seat.center[1] + 0.0, 1) for d in row.detections) == [-0.3, 0.3]
-    strict = detect_in_environment(env, AffordanceParams(multi_seat=False), body)
-    assert strict.affordances == {WITHOUT_BACKREST: True, WITH_BACKREST: False}
-    assert any(r.startswith("too wide") for rep in strict.reports if rep.role == "backrest"
-               for r in rep.reasons)
-
-
 def test_a_smaller_body_reaches_a_lower_seat():
     rng = np.random.default_rng(7)
     cloud = scenes.world_cloud(scenes.floor(rng), scenes.stool(rng, seat_h=0.64))

@@ -129,9 +129,7 @@ def detect_in_environment(env: Environment, params, body, *, input_name=None):
             v_pts = pts[v.index]
             if not near_seat(seat, v, v_pts, params, back_height_m=back_h):
                 continue
-            row_w = _row_width(env, seats, seat, v, v_pts, params, back_h) \
-                if params.multi_seat else None
-            chk = check_backrest(seat, seat_pts, v, v_pts, body, params, row_width_m=row_w)
+            chk = check_backrest(seat, seat_pts, v, v_pts, body, params)
             reports.append(PlaneReport(vid, "backrest", chk.ok, chk.reasons, seat_id=sid,
                                        n_points=v.n_points, height_m=float(v.centroid[2])))
             if chk and (best is None or v.area_m2 > env.planes[best[0]].area_m2):
@@ -180,18 +178,6 @@ def detect_in_environment(env: Environment, params, body, *, input_name=None):
         params=params, agent_name=body.name, up=g.up, floor_height_m=g.floor_height_m,
         up_source=g.up_source, floor_source=g.floor_source, cloud2world=g.cloud2world,
         n_planes=len(env.planes), method=env.method, timings_s=timings, input=input_name)
-
-
-def _row_width(env, seats, seat, v, v_pts, params, back_h, height_tol_m=0.05):
-    """Summed width of the sittable seats at ``seat``'s height that ``v`` is close to."""
-    total = 0.0
-    for pid, _, _ in seats:
-        other = env.planes[pid]
-        if abs(other.centroid[2] - seat.centroid[2]) > height_tol_m:
-            continue
-        if other is seat or near_seat(other, v, v_pts, params, back_height_m=back_h):
-            total += float(other.extents_m[0])
-    return total
 
 
 def _clear_spot(pts, seat, seat_chk, params):

@@ -158,8 +158,7 @@ def near_seat(seat_plane, plane, plane_points_world, params, *, back_height_m):
     return bool(np.min(d) <= params.backrest_gap_m)
 
 
-def check_backrest(seat_plane, seat_points_world, plane, plane_points_world, body, params, *,
-                   row_width_m=None):
+def check_backrest(seat_plane, seat_points_world, plane, plane_points_world, body, params):
     """Check the paper's f2 (sitting with backrest) for seat ``seat_plane`` and plane ``plane``.
 
     Parameters
@@ -170,11 +169,6 @@ def check_backrest(seat_plane, seat_points_world, plane, plane_points_world, bod
         Their points.
     body : affordances.agent.Body
     params : AffordanceParams
-    row_width_m : float, optional
-        With ``params.multi_seat``: the summed width of all the seats in front of this
-        plane at this seat's height (a sofa segmented cushion by cushion has one back
-        behind them all), so that the back may be as wide as that row. Default: the
-        seat's own width.
 
     Returns
     -------
@@ -246,9 +240,7 @@ def check_backrest(seat_plane, seat_points_world, plane, plane_points_world, bod
     d_min, d_max = params.d_min, params.d_max
     places = 1
     if params.multi_seat:
-        row_w = seat_plane.extents_m[0] if row_width_m is None else max(row_width_m,
-                                                                        seat_plane.extents_m[0])
-        places = max(1, int(row_w // dims.hip_breadth_sitting_m))
+        places = max(1, int(seat_plane.extents_m[0] // dims.hip_breadth_sitting_m))
     if not d_min * back_h <= height <= d_max * back_h:
         what = "too short" if height < d_min * back_h else "too tall"
         reasons.append(f"{what}: {height:.2f} m, a backrest for this body is "

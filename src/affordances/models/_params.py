@@ -37,9 +37,7 @@ class AffordanceParams:
     multi_seat : bool
         Not in the paper. A seat plane wider than ``d_max`` body widths whose depth
         still fits the thigh is read as a row of seats (a bench, a sofa) instead of
-        being rejected as too large, and a backrest behind several seats at one
-        height (cushions segmented one by one) may be as wide as their row.
-        ``False`` is the paper's rule exactly.
+        being rejected as too large. ``False`` is the paper's rule exactly.
     horizontal_tol_deg : float
         A plane is horizontal (a seat candidate) when its normal is within this of up.
     vertical_tol_deg : float
