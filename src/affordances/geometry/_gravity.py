@@ -308,6 +308,64 @@ def _refine_given_up(points, up, height, max_deg, seed, band_m=0.15, distance_m=
     return n, off, count, tilt
 
 
+def _ground_along_up(points, up, floor_height_m, forward, refine_up_deg, seed, *, scale=1.0,
+                    min_points=200, num_iterations=1000):
+    """The ground for a given ``up``: the floor's height from ``points`` (levelled to
+    the floor plane within ``refine_up_deg``) unless ``floor_height_m`` is given.
+
+    ``points`` may be a subsample in which each point stands for ``scale`` points of
+    the cloud (the floor's point count is scaled back).
+    """
+    up = normalize_up(up)
+    if floor_height_m is not None:
+        return ground_from(up, floor_height_m, forward=forward)
+    found = _floor_along(points, up, min_points=min_points)
+    if found is None:
+        raise NoFloorError(
+            "no floor found below the scene along the given up vector; "
+            "pass the floor height (--floor-height, in the cloud's frame along up)")
+    height, n_floor = found
+    source = "given"
+    if refine_up_deg > 0:
+        refined = _refine_given_up(points, up, height, refine_up_deg, seed,
+                                   num_iterations=num_iterations)
+        if refined is not None:
+            up, height, n_floor, tilt = refined
+            source = f"given, levelled to the floor ({tilt:.1f} deg)"
+    return ground_from(up, height, forward=forward, up_source=source,
+                       floor_source="estimated", n_floor_points=int(round(n_floor * scale)))
+
+
+def _ground_from_candidates(candidates, points, forward, floor_height_m, max_tilt_deg,
+                           min_sensor_height_m, max_sensor_height_m, *, scale=1.0):
+    """The ground from floor hypotheses ``(normal, offset, n_points)``, largest first:
+    the largest facing the camera's image-up with the sensor above it, refined on
+    ``points`` (a subsample of ``scale`` points each, as in :func:`_ground_along_up`).
+    """
+    prior = IMAGE_UP_CAM
+    cos_max = np.cos(np.radians(max_tilt_deg))
+    # the sensor sits at the origin of a scan, so its height above a plane is -offset
+    best = _pick_floor(candidates, prior, cos_max, min_sensor_height_m, max_sensor_height_m)
+    if best is None:
+        if floor_height_m is not None:
+            # no floor in view, but the user knows its height: take up from the
+            # largest plane facing image-up, or image-up itself
+            facing = [c for c in candidates if abs(np.dot(c[0], prior)) >= cos_max]
+            up_est = IMAGE_UP_CAM if not facing else facing[0][0] * np.sign(
+                np.dot(facing[0][0], prior))
+            return ground_from(up_est, floor_height_m, forward=forward, up_source="estimated")
+        raise NoFloorError(
+            f"no floor found: no large plane within {max_tilt_deg:.0f} deg of the camera's "
+            "image-up with the sensor above it; pass --up x,y,z and --floor-height H "
+            "(or up= and floor_height= in the API)")
+    normal, offset, n_floor = _refine_floor(points, best[0], best[1])
+    if floor_height_m is not None:
+        offset = float(floor_height_m)
+    return ground_from(normal, offset, forward=forward, up_source="estimated",
+                       floor_source="given" if floor_height_m is not None else "estimated",
+                       n_floor_points=int(round(n_floor * scale)))
+
+
 def estimate_ground(points, *, up=None, floor_height_m=None, frame="camera", seed=0,
                     refine_up_deg=5.0, max_tilt_deg=60.0, min_sensor_height_m=0.2,
                     max_sensor_height_m=3.5):
@@ -346,45 +404,7 @@ def estimate_ground(points, *, up=None, floor_height_m=None, frame="camera", see
     # direction from its origin (the sensor) towards the data
     forward = (0.0, 0.0, 1.0) if frame == "camera" else np.median(points, axis=0)
     if up is not None:
-        up = normalize_up(up)
-        if floor_height_m is not None:
-            return ground_from(up, floor_height_m, forward=forward)
-        found = _floor_along(points, up)
-        if found is None:
-            raise NoFloorError(
-                "no floor found below the scene along the given up vector; "
-                "pass the floor height (--floor-height, in the cloud's frame along up)")
-        source = "given"
-        if refine_up_deg > 0:
-            refined = _refine_given_up(points, up, found[0], refine_up_deg, seed)
-            if refined is not None:
-                up, height, n_floor, tilt = refined
-                found = (height, n_floor)
-                source = f"given, levelled to the floor ({tilt:.1f} deg)"
-        return ground_from(up, found[0], forward=forward, up_source=source,
-                           floor_source="estimated", n_floor_points=found[1])
-
-    up_source = "estimated"
-    prior = IMAGE_UP_CAM
+        return _ground_along_up(points, up, floor_height_m, forward, refine_up_deg, seed)
     candidates, _ = _ransac_candidates(points, seed)
-    cos_max = np.cos(np.radians(max_tilt_deg))
-    # the sensor sits at the origin of a scan, so its height above a plane is -offset
-    best = _pick_floor(candidates, prior, cos_max, min_sensor_height_m, max_sensor_height_m)
-    if best is None:
-        if floor_height_m is not None:
-            # no floor in view, but the user knows its height: take up from the
-            # largest plane facing image-up, or image-up itself
-            facing = [c for c in candidates if abs(np.dot(c[0], prior)) >= cos_max]
-            up_est = IMAGE_UP_CAM if not facing else facing[0][0] * np.sign(
-                np.dot(facing[0][0], prior))
-            return ground_from(up_est, floor_height_m, forward=forward, up_source=up_source)
-        raise NoFloorError(
-            f"no floor found: no large plane within {max_tilt_deg:.0f} deg of the camera's "
-            "image-up with the sensor above it; pass --up x,y,z and --floor-height H "
-            "(or up= and floor_height= in the API)")
-    normal, offset, n_floor = _refine_floor(points, best[0], best[1])
-    if floor_height_m is not None:
-        offset = float(floor_height_m)
-    return ground_from(normal, offset, forward=forward, up_source=up_source,
-                       floor_source="given" if floor_height_m is not None else "estimated",
-                       n_floor_points=n_floor)
+    return _ground_from_candidates(candidates, points, forward, floor_height_m, max_tilt_deg,
+                                  min_sensor_height_m, max_sensor_height_m)

@@ -41,14 +41,10 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..cloud import check_points
-from ..errors import InputError, NoFloorError, ParameterError
+from ..errors import InputError, ParameterError
 from ._gravity import (
-    IMAGE_UP_CAM,
-    _floor_along,
-    _pick_floor,
-    _refine_floor,
-    _refine_given_up,
-    ground_from,
+    _ground_along_up,
+    _ground_from_candidates,
     normalize_up,
 )
 from ._planes import (
@@ -672,48 +668,14 @@ def estimate_ground_organized(points, grid_shape, *, up=None, floor_height_m=Non
         up = (0.0, 0.0, 1.0)
     forward = (0.0, 0.0, 1.0) if frame == "camera" else np.median(sub, axis=0)
     if up is not None:
-        up = normalize_up(up)
-        if floor_height_m is not None:
-            return ground_from(up, floor_height_m, forward=forward)
-        found = _floor_along(sub, up, min_points=max(20, int(200 / scale)))
-        if found is None:
-            raise NoFloorError(
-                "no floor found below the scene along the given up vector; "
-                "pass the floor height (--floor-height, in the cloud's frame along up)")
-        n_floor = int(round(found[1] * scale))
-        height = found[0]
-        source = "given"
-        if refine_up_deg > 0:
-            refined = _refine_given_up(sub, up, height, refine_up_deg, seed,
-                                       num_iterations=100)
-            if refined is not None:
-                up, height, n_sub, tilt = refined
-                n_floor = int(round(n_sub * scale))
-                source = f"given, levelled to the floor ({tilt:.1f} deg)"
-        return ground_from(up, height, forward=forward, up_source=source,
-                           floor_source="estimated", n_floor_points=n_floor)
+        return _ground_along_up(sub, up, floor_height_m, forward, refine_up_deg, seed,
+                               scale=scale, min_points=max(20, int(200 / scale)),
+                               num_iterations=100)
 
     if cells is None:
         grid = grid or GridParams(sample_px=4, cell_px=16)
         cells = grid_normals(points, (h, w), grid=grid, check=False)
     rng = np.random.default_rng(seed)
     candidates = _cell_floor_candidates(cells, rng)
-    prior = IMAGE_UP_CAM
-    cos_max = np.cos(np.radians(max_tilt_deg))
-    best = _pick_floor(candidates, prior, cos_max, min_sensor_height_m, max_sensor_height_m)
-    if best is None:
-        if floor_height_m is not None:
-            facing = [c for c in candidates if abs(np.dot(c[0], prior)) >= cos_max]
-            up_est = IMAGE_UP_CAM if not facing else facing[0][0] * np.sign(
-                np.dot(facing[0][0], prior))
-            return ground_from(up_est, floor_height_m, forward=forward, up_source="estimated")
-        raise NoFloorError(
-            f"no floor found: no large plane within {max_tilt_deg:.0f} deg of the camera's "
-            "image-up with the sensor above it; pass --up x,y,z and --floor-height H "
-            "(or up= and floor_height= in the API)")
-    normal, offset, n_floor = _refine_floor(sub, best[0], best[1])
-    if floor_height_m is not None:
-        offset = float(floor_height_m)
-    return ground_from(normal, offset, forward=forward, up_source="estimated",
-                       floor_source="given" if floor_height_m is not None else "estimated",
-                       n_floor_points=int(round(n_floor * scale)))
+    return _ground_from_candidates(candidates, sub, forward, floor_height_m, max_tilt_deg,
+                                  min_sensor_height_m, max_sensor_height_m, scale=scale)
