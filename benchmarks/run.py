@@ -80,7 +80,12 @@ import numpy as np  # noqa: E402
 from affordances import io  # noqa: E402
 from affordances.cloud import Intrinsics, PointCloud  # noqa: E402
 from affordances.detect import build_environment, detect_in_environment, resolve_body  # noqa: E402
-from affordances.evaluation import AFFORDANCES, count_views, view_label  # noqa: E402
+from affordances.evaluation import (  # noqa: E402
+    AFFORDANCES,
+    compare_detections,
+    count_views,
+    view_label,
+)
 from affordances.models import AffordanceParams  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
@@ -195,23 +200,6 @@ def run_once(frame, method, body, params, seed=0):
 def describe(result):
     return sorted((d.affordance, round(float(d.seat.height_m), 3),
                    tuple(np.round(d.seat.center, 3))) for d in result.detections)
-
-
-def same_detections(a, b, height_m=0.03, centre_m=0.10):
-    """The tests' agreement rule: same affordances, seats matched one to one."""
-    if a.affordances != b.affordances or len(a.detections) != len(b.detections):
-        return False
-    free = list(b.detections)
-    for d in a.detections:
-        for e in free:
-            if (d.affordance == e.affordance
-                    and abs(d.seat.height_m - e.seat.height_m) <= height_m
-                    and np.linalg.norm(d.seat.center - e.seat.center) <= centre_m):
-                free.remove(e)
-                break
-        else:
-            return False
-    return True
 
 
 def percentile(values, q):
@@ -457,8 +445,8 @@ def main(argv=None):
         ours, base = block["ours"]["median_ms"], block["baseline"]["median_ms"]
         block["ratio"] = base / ours if ours else None
         if "generic" in results:
-            same = sum(same_detections(a, b) for a, b in zip(results["ours"], results["generic"],
-                                                            strict=True))
+            pairs = zip(results["ours"], results["generic"], strict=True)
+            same = sum(compare_detections(a, b)[0] for a, b in pairs)
             block["agreement"] = {"same": int(same), "frames": len(frames)}
         print_kind(kind, block, log)
         report[kind] = block

@@ -24,6 +24,7 @@ from affordances.detect import (
     resolve_body,
 )
 from affordances.errors import InputError, NoFloorError, ParameterError
+from affordances.evaluation import compare_detections
 from affordances.geometry import (
     GridParams,
     MergeParams,
@@ -55,25 +56,6 @@ NO_MERGE = MergeParams(max_angle_deg=0)
 
 def _cloud(view):
     return PointCloud(view.points_cam(), None, "camera", (K.height, K.width), K)
-
-
-def _same_detections(a, b, height_m=0.03, centre_m=0.10):
-    """Same affordances and seats matched one to one; returns (ok, why)."""
-    if a.affordances != b.affordances:
-        return False, f"affordances {a.affordances} vs {b.affordances}"
-    if len(a.detections) != len(b.detections):
-        return False, f"{len(a.detections)} vs {len(b.detections)} seats"
-    free = list(b.detections)
-    for d in a.detections:
-        for e in free:
-            if (d.affordance == e.affordance
-                    and abs(d.seat.height_m - e.seat.height_m) <= height_m
-                    and np.linalg.norm(d.seat.center - e.seat.center) <= centre_m):
-                free.remove(e)
-                break
-        else:
-            return False, f"no match for {d.affordance} seat at {np.round(d.seat.center, 2)}"
-    return True, ""
 
 
 def _detect(cloud, up, method, merge=None):
@@ -122,7 +104,7 @@ def test_fast_path_detects_what_region_growing_detects_on_rendered_frames(name):
     cloud = _cloud(view)
     _, ref = _detect(cloud, view.up_cam, "region-growing")
     env, fast = _detect(cloud, view.up_cam, "organized")
-    ok, why = _same_detections(ref, fast)
+    ok, why = compare_detections(ref, fast)
     assert ok, why
     assert env.method == "organized"
 
@@ -131,7 +113,7 @@ def test_the_demo_scene_agrees_with_up_estimated_too():
     cloud = _cloud(_view("demo"))
     _, ref = _detect(cloud, None, "region-growing")
     _, fast = _detect(cloud, None, "organized")
-    ok, why = _same_detections(ref, fast)
+    ok, why = compare_detections(ref, fast)
     assert ok, why
     # the chair with its backrest and the stool: both affordances
     assert fast.affordances == {"sitting_without_backrest": True, WITH_BACKREST: True}
@@ -295,7 +277,7 @@ def test_exact_depth_frames_also_agree():
     cloud = _cloud(view)
     _, ref = _detect(cloud, view.up_cam, "region-growing")
     _, fast = _detect(cloud, view.up_cam, "organized")
-    ok, why = _same_detections(ref, fast)
+    ok, why = compare_detections(ref, fast)
     assert ok, why
 
 
@@ -321,7 +303,7 @@ def test_fast_path_detects_what_region_growing_detects_on_real_frames(real_data,
     assert frame.cloud.is_organized
     _, ref = _detect(frame.cloud, frame.up, "region-growing")
     _, fast = _detect(frame.cloud, frame.up, "organized")
-    ok, why = _same_detections(ref, fast)
+    ok, why = compare_detections(ref, fast)
     assert ok, why
 
 
@@ -332,7 +314,7 @@ def test_fast_path_detects_what_region_growing_detects_on_nyu_dining(real_data):
     frame = _real(real_data, "nyu_dining", "nyu_1407")
     _, ref = _detect(frame.cloud, frame.up, "region-growing")
     _, fast = _detect(frame.cloud, frame.up, "organized")
-    ok, why = _same_detections(ref, fast)
+    ok, why = compare_detections(ref, fast)
     assert ok, why
 
 

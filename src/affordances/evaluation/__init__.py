@@ -27,6 +27,7 @@ from ._metrics import (
                      WITHOUT_BACKREST,
                      ObjectCounts,
                      ViewCounts,
+                     compare_detections,
                      count_views,
                      match_objects,
                      offered,
@@ -50,6 +51,7 @@ from ._sweep import CSV_COLUMNS, SetScores, SweepResult, best_sets, sweep
 __all__ = [
     "AFFORDANCES", "WITHOUT_BACKREST", "WITH_BACKREST", "MIN_OBJECT_POINTS", "MAJORITY",
     "ViewCounts", "ObjectCounts", "view_label", "offered", "count_views", "match_objects",
+    "compare_detections",
     "METHODS", "Run", "FrameOutcome", "Evaluation", "ProgressLine", "evaluate", "run_frames",
     "process_frame", "paper_runs", "score_view_level", "score_object_level",
     "GRID_NAMES", "ParamSet", "ROUND1_ANGLES_DEG", "ROUND1_SIZE_RANGES", "ROUND2_BASE",

@@ -226,6 +226,40 @@ def count_views(truth, predicted):
     return ViewCounts(tp, tn, fp, fn)
 
 
+def compare_detections(a, b, *, height_m=0.03, centre_m=0.10):
+    """Do two results of one scene agree (the fast path against region growing, say)?
+
+    They agree when they give the same affordances and their seats match one to one:
+    same affordance, heights within ``height_m``, centres within ``centre_m``.
+
+    Parameters
+    ----------
+    a, b : affordances.detect.DetectionResult
+    height_m, centre_m : float
+        Tolerances, metres.
+
+    Returns
+    -------
+    (bool, str)
+        Whether they agree, and if not, the first difference found.
+    """
+    if a.affordances != b.affordances:
+        return False, f"affordances {a.affordances} vs {b.affordances}"
+    if len(a.detections) != len(b.detections):
+        return False, f"{len(a.detections)} vs {len(b.detections)} seats"
+    free = list(b.detections)
+    for d in a.detections:
+        for e in free:
+            if (d.affordance == e.affordance
+                    and abs(d.seat.height_m - e.seat.height_m) <= height_m
+                    and np.linalg.norm(d.seat.center - e.seat.center) <= centre_m):
+                free.remove(e)
+                break
+        else:
+            return False, f"no match for {d.affordance} seat at {np.round(d.seat.center, 2)}"
+    return True, ""
+
+
 def match_objects(detections, object_masks, object_affordances):
     """Object-level counts for one view.
 
