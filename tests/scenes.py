@@ -28,6 +28,14 @@ def box_surface(rng, lo, hi, spacing=SPACING, viewpoint=SENSOR):
     return np.concatenate(out)
 
 
+def noisy_rect(rng, x, y, z, n, noise=0.002):
+    """``n`` points on the horizontal rectangle x-range by y-range at height ``z``, with
+    Gaussian height noise."""
+    pts = np.c_[rng.uniform(*x, n), rng.uniform(*y, n), np.full(n, z)]
+    pts[:, 2] += rng.normal(0, noise, n)
+    return pts
+
+
 def tilted_panel(rng, bottom_center, width, height, recline_deg, facing, spacing=SPACING):
     """A thin panel (backrest) rising from ``bottom_center``, leaning back by recline_deg.
 

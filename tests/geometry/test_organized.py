@@ -152,12 +152,17 @@ def test_with_every_pixel_the_fast_path_is_region_growing():
         np.testing.assert_allclose(a.extents_m, b.extents_m, atol=1e-9)
 
 
-def test_segment_organized_on_an_exact_floor_is_one_plane():
+def _exact_floor_points():
+    """A 320 x 240 Kinect view of a noiseless floor 0.6 m below the sensor, out to 4 m."""
     k = Intrinsics.kinect(320, 240)
     v = np.arange(240)[:, None] - k.cy
     depth = np.where(v > 0, 0.6 * k.fy / np.maximum(v, 1e-9), 0.0)
     depth = np.broadcast_to(np.where(depth < 4.0, depth, 0.0), (240, 320))
-    pts = k.backproject(depth)
+    return k.backproject(depth)
+
+
+def test_segment_organized_on_an_exact_floor_is_one_plane():
+    pts = _exact_floor_points()
     planes = segment_organized(pts, (240, 320), up=np.array([0.0, -1.0, 0.0]))
     assert len(planes) == 1
     assert planes[0].n_points == int(np.isfinite(pts[:, 2]).sum())
@@ -165,11 +170,7 @@ def test_segment_organized_on_an_exact_floor_is_one_plane():
 
 
 def test_a_large_plane_measures_its_box_on_a_subset_but_keeps_every_row():
-    k = Intrinsics.kinect(320, 240)
-    v = np.arange(240)[:, None] - k.cy
-    depth = np.where(v > 0, 0.6 * k.fy / np.maximum(v, 1e-9), 0.0)
-    depth = np.broadcast_to(np.where(depth < 4.0, depth, 0.0), (240, 320))
-    pts = k.backproject(depth)
+    pts = _exact_floor_points()
     full = segment_organized(pts, (240, 320), up=np.array([0.0, -1.0, 0.0]),
                              grid=GridParams(max_box_points=10**7))[0]
     some = segment_organized(pts, (240, 320), up=np.array([0.0, -1.0, 0.0]),

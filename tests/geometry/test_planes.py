@@ -4,13 +4,11 @@ import pytest
 from affordances.errors import ParameterError
 from affordances.geometry import SegmentationParams, knn_normals, segment_planes, voxel_downsample
 
+from .. import scenes
+
 UP = np.array([0.0, 0.0, 1.0])
 
 
-def _rect(rng, x, y, z, n, noise=0.002):
-    pts = np.c_[rng.uniform(*x, n), rng.uniform(*y, n), np.full(n, z)]
-    pts[:, 2] += rng.normal(0, noise, n)
-    return pts
 
 
 def _wall(rng, x, y0, y1, z0, z1, n, noise=0.002):
@@ -21,9 +19,9 @@ def _wall(rng, x, y0, y1, z0, z1, n, noise=0.002):
 def test_two_seats_at_one_height_are_two_planes():
     # a global RANSAC plane would join them; region growing must not
     rng = np.random.default_rng(0)
-    a = _rect(rng, (0, 0.4), (0, 0.4), 0.45, 3000)
-    b = _rect(rng, (1.0, 1.4), (0, 0.4), 0.45, 3000)
-    floor = _rect(rng, (-1, 2.5), (-1, 1.5), 0.0, 30000)
+    a = scenes.noisy_rect(rng, (0, 0.4), (0, 0.4), 0.45, 3000)
+    b = scenes.noisy_rect(rng, (1.0, 1.4), (0, 0.4), 0.45, 3000)
+    floor = scenes.noisy_rect(rng, (-1, 2.5), (-1, 1.5), 0.0, 30000)
     planes = segment_planes(np.r_[a, b, floor], up=UP, viewpoint=(0.7, -2.0, 1.4))
     seats = [p for p in planes if abs(p.centroid[2] - 0.45) < 0.02]
     assert len(seats) == 2
@@ -35,7 +33,7 @@ def test_two_seats_at_one_height_are_two_planes():
 
 def test_seat_and_backrest_are_separate_planes_with_right_orientation():
     rng = np.random.default_rng(1)
-    seat = _rect(rng, (0, 0.42), (0, 0.42), 0.45, 4000)
+    seat = scenes.noisy_rect(rng, (0, 0.42), (0, 0.42), 0.45, 4000)
     back = _wall(rng, 0.0, 0, 0.42, 0.5, 0.9, 4000)
     planes = segment_planes(np.r_[seat, back], up=UP, viewpoint=(2.0, 0.2, 1.2))
     assert len(planes) == 2
@@ -48,7 +46,7 @@ def test_seat_and_backrest_are_separate_planes_with_right_orientation():
 
 def test_plane_indices_refer_to_the_callers_rows():
     rng = np.random.default_rng(2)
-    pts = _rect(rng, (0, 0.5), (0, 0.5), 0.4, 3000)
+    pts = scenes.noisy_rect(rng, (0, 0.5), (0, 0.5), 0.4, 3000)
     rows = np.arange(3000) * 2 + 7
     planes = segment_planes(pts, up=UP, viewpoint=(0, -2, 1), index=rows)
     assert len(planes) == 1

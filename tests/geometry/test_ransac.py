@@ -9,20 +9,18 @@ from affordances.errors import ParameterError
 from affordances.geometry import RansacParams, connected_pieces, segment_ransac
 from affordances.models import AffordanceParams
 
+from .. import scenes
+
 UP = np.array([0.0, 0.0, 1.0])
 
 
-def _rect(rng, x, y, z, n, noise=0.002):
-    pts = np.c_[rng.uniform(*x, n), rng.uniform(*y, n), np.full(n, z)]
-    pts[:, 2] += rng.normal(0, noise, n)
-    return pts
 
 
 def test_two_seats_in_one_ransac_plane_are_two_pieces():
     rng = np.random.default_rng(0)
-    a = _rect(rng, (0, 0.4), (0, 0.4), 0.45, 3000)
-    b = _rect(rng, (1.0, 1.4), (0, 0.4), 0.45, 3000)
-    floor = _rect(rng, (-1, 2.5), (-1, 1.5), 0.0, 30000)
+    a = scenes.noisy_rect(rng, (0, 0.4), (0, 0.4), 0.45, 3000)
+    b = scenes.noisy_rect(rng, (1.0, 1.4), (0, 0.4), 0.45, 3000)
+    floor = scenes.noisy_rect(rng, (-1, 2.5), (-1, 1.5), 0.0, 30000)
     planes = segment_ransac(np.r_[a, b, floor], up=UP, viewpoint=(0.7, -2.0, 1.4))
     seats = [p for p in planes if abs(p.centroid[2] - 0.45) < 0.02]
     assert len(seats) == 2
@@ -37,7 +35,7 @@ def test_inliers_whose_normal_disagrees_are_left_out():
     # a box standing on the floor: its sides cut the floor's RANSAC plane in a band of
     # inliers whose normals are horizontal
     rng = np.random.default_rng(1)
-    floor = _rect(rng, (-1, 1), (-1, 1), 0.0, 40000)
+    floor = scenes.noisy_rect(rng, (-1, 1), (-1, 1), 0.0, 40000)
     side = np.c_[np.full(4000, 0.3), rng.uniform(-0.2, 0.2, 4000), rng.uniform(0, 0.4, 4000)]
     planes = segment_ransac(np.r_[floor, side], up=UP, viewpoint=(-2, 0, 1.5),
                             params=RansacParams(distance_m=0.03))
@@ -49,7 +47,8 @@ def test_inliers_whose_normal_disagrees_are_left_out():
 
 def test_rows_are_the_callers_and_the_seed_fixes_the_result():
     rng = np.random.default_rng(2)
-    pts = np.r_[_rect(rng, (0, 1), (0, 1), 0.0, 5000), _rect(rng, (0, 0.4), (0, 0.4), 0.5, 2000)]
+    pts = np.r_[scenes.noisy_rect(rng, (0, 1), (0, 1), 0.0, 5000),
+                scenes.noisy_rect(rng, (0, 0.4), (0, 0.4), 0.5, 2000)]
     rows = np.arange(len(pts)) * 3 + 1
     a = segment_ransac(pts, up=UP, index=rows, seed=5)
     b = segment_ransac(pts, up=UP, index=rows, seed=5)
@@ -64,7 +63,7 @@ def test_timings_and_too_few_points():
     assert segment_ransac(np.zeros((10, 3)), timings=timings) == []
     assert timings == {"normals": 0.0, "ransac": 0.0}
     rng = np.random.default_rng(3)
-    segment_ransac(_rect(rng, (0, 1), (0, 1), 0.0, 3000), timings=timings)
+    segment_ransac(scenes.noisy_rect(rng, (0, 1), (0, 1), 0.0, 3000), timings=timings)
     assert timings["normals"] > 0 and timings["ransac"] > 0
 
 
