@@ -18,7 +18,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..errors import ParameterError
-from ._planes import make_plane
+from ._planes import make_plane, require_positive
 
 __all__ = ["MergeParams", "merge_planes"]
 
@@ -52,9 +52,7 @@ class MergeParams:
     def __post_init__(self):
         if not 0 <= self.max_angle_deg < 90:
             raise ParameterError(f"max_angle_deg must be in [0, 90), got {self.max_angle_deg}")
-        for name in ("max_gap_m", "max_rms_m"):
-            if not getattr(self, name) > 0:
-                raise ParameterError(f"{name} must be positive, got {getattr(self, name)}")
+        require_positive(self, "max_gap_m", "max_rms_m")
 
 
 def _rms(n, s, ss):

@@ -35,6 +35,13 @@ __all__ = ["Plane", "SegmentationParams", "segment_planes", "voxel_downsample", 
            "make_plane"]
 
 
+def require_positive(params, *names):
+    """Raise ParameterError unless each named field of ``params`` is > 0."""
+    for name in names:
+        if not getattr(params, name) > 0:
+            raise ParameterError(f"{name} must be positive, got {getattr(params, name)}")
+
+
 @dataclass(frozen=True)
 class SegmentationParams:
     """Tunable thresholds of the plane segmentation.
@@ -98,9 +105,8 @@ class SegmentationParams:
     max_rms_horizontal_m: float = 0.03
 
     def __post_init__(self):
-        for name in ("voxel_size_m", "distance_m", "max_rms_m", "max_variation", "min_area_m2"):
-            if not getattr(self, name) > 0:
-                raise ParameterError(f"{name} must be positive, got {getattr(self, name)}")
+        require_positive(self, "voxel_size_m", "distance_m", "max_rms_m", "max_variation",
+                         "min_area_m2")
         if not 0 < self.max_angle_deg < 90:
             raise ParameterError(f"max_angle_deg must be in (0, 90), got {self.max_angle_deg}")
         if self.k_neighbours < 4:

@@ -23,7 +23,7 @@ from scipy import sparse
 from scipy.sparse.csgraph import connected_components
 
 from ..errors import ParameterError
-from ._planes import make_plane
+from ._planes import make_plane, require_positive
 
 __all__ = ["RansacParams", "segment_ransac", "connected_pieces"]
 
@@ -62,9 +62,7 @@ class RansacParams:
     piece_gap_m: float = 0.05
 
     def __post_init__(self):
-        for name in ("distance_m", "piece_gap_m"):
-            if not getattr(self, name) > 0:
-                raise ParameterError(f"{name} must be positive, got {getattr(self, name)}")
+        require_positive(self, "distance_m", "piece_gap_m")
         for name in ("num_iterations", "knn", "max_planes", "min_points"):
             if getattr(self, name) < 1:
                 raise ParameterError(f"{name} must be at least 1, got {getattr(self, name)}")
