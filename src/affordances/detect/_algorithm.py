@@ -139,15 +139,14 @@ def detect_in_environment(env: Environment, params, body, *, input_name=None):
             # without a backrest the agent may sit anywhere on the seat: take the
             # middle, or the first clear spot towards an edge (a chair pushed in
             # under a table is clear at its rear)
-            trunk, ignore = _clear_spot(pts, seat, seat_chk, params)
+            trunk, room = _clear_spot(pts, seat_chk, params)
         else:
             # the trunk's axis: half a chest depth in front of the back (buttocks' rear)
             s2w = best[1].values["seat2world"]
             x = max(0.0, -best[1].values["gap_m"]) + body.dimensions.chest_depth_m / 2
             trunk = s2w[:3, :3] @ np.array([x, 0.0, 0.0]) + s2w[:3, 3]
-            ignore = env.planes[best[0]].index
-        room = check_clearance(pts, trunk, seat_chk.values["height_m"], params,
-                               ignore_rows=ignore)
+            room = check_clearance(pts, trunk, seat_chk.values["height_m"], params,
+                                   ignore_rows=env.planes[best[0]].index)
         if room and best is None:
             seat_chk.values["center"] = trunk
         if not room:
@@ -180,18 +179,25 @@ def detect_in_environment(env: Environment, params, body, *, input_name=None):
         n_planes=len(env.planes), method=env.method, timings_s=timings, input=input_name)
 
 
-def _clear_spot(pts, seat, seat_chk, params):
-    """The seat's middle, or the first spot 0.3 of the way to an edge with room above."""
+def _clear_spot(pts, seat_chk, params):
+    """The seat's middle, or the first spot 0.3 of the way to an edge with room above.
+
+    Returns the spot and its clearance check (the middle's, failed, if none is clear).
+    """
     centre = np.asarray(seat_chk.values["center"], dtype=np.float64)
     width_axis = seat_chk.values["width_axis"]
     depth_axis = np.cross(UP, width_axis)
     w, d = seat_chk.values["width_m"], seat_chk.values["depth_m"]
     spots = [centre] + [centre + s * 0.3 * size * axis
                         for axis, size in ((depth_axis, d), (width_axis, w)) for s in (1, -1)]
+    first = None
     for spot in spots:
-        if check_clearance(pts, spot, seat_chk.values["height_m"], params):
-            return spot, None
-    return centre, None
+        room = check_clearance(pts, spot, seat_chk.values["height_m"], params)
+        if room:
+            return spot, room
+        if first is None:
+            first = room
+    return centre, first
 
 
 def _detection(env, body, kin, sid, seat_chk, best):

@@ -4,12 +4,12 @@ from ._backrest import back_contacts, check_backrest, near_seat, seat_frame
 from ._check import Check
 from ._params import PAPER_DEFAULTS, AffordanceParams
 from ._sitting import (
-                       SittingKinematics,
-                       check_clearance,
-                       check_sitting,
-                       seat_axes,
-                       seat_row,
-                       sitting_kinematics,
+    SittingKinematics,
+    check_clearance,
+    check_sitting,
+    seat_axes,
+    seat_row,
+    sitting_kinematics,
 )
 
 __all__ = [
