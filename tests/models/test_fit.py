@@ -24,7 +24,7 @@ from affordances.models import (
     pose_template,
     seat_candidates,
 )
-from affordances.models._fit import _fill_gaps, _held
+from affordances.models._fit import _fill_gaps, _held, _masked_quantiles
 from affordances.synth import CATALOG, Wall
 
 from .. import scenes
@@ -73,6 +73,57 @@ def test_a_back_held_on_one_edge_only_is_not_held_and_slat_gaps_are_filled():
     filled = _fill_gaps(rows, gap_m=0.12, length_m=0.6)  # rows 0.1 m apart
     assert filled.tolist() == [ROW_SUPPORTED] * 3 + [ROW_FREE, ROW_FREE, ROW_UNKNOWN,
                                                      ROW_SUPPORTED]
+
+
+def test_masked_quantiles_are_numpys_quantiles_of_each_subset_to_the_bit():
+    # the placements along a facing come from these: they must not move
+    rng = np.random.default_rng(3)
+    for trial in range(300):
+        n = int(rng.integers(1, 300))
+        values = rng.normal(size=n) if trial % 2 else np.round(rng.normal(size=n), 1)
+        masks = rng.random((int(rng.integers(1, 6)), n)) < rng.random()
+        hi, lo = _masked_quantiles(values, masks, (0.98, 0.02))
+        for i, m in enumerate(masks):
+            if not m.any():
+                assert np.isnan(hi[i]) and np.isnan(lo[i])
+                continue
+            assert (hi[i], lo[i]) == tuple(np.quantile(values[m], [0.98, 0.02]))
+
+
+def test_the_back_option_is_the_first_best_of_all_placements_and_reclines():
+    from affordances.models import FitParams
+    from affordances.models._fit import _back_option, _squareness
+
+    fit = FitParams()
+    reclines = np.arange(0.0, 30.1, 5.0)
+    rng = np.random.default_rng(4)
+    for _trial in range(40):
+        found = []
+        for _ in range(int(rng.integers(1, 12))):
+            gaps = rng.uniform(0.0, 0.06, (len(reclines), 10, 5)).astype(np.float32)
+            found.append({"free": rng.random(len(reclines)) < 0.6, "gaps": gaps,
+                          "contacts": gaps <= 0.03, "score": float(rng.integers(0, 3)),
+                          "recline_index": 0})
+        # the rule written out: nearly the most rows held, then squarest, least reclined,
+        # most rows, best score, first found
+        options = []
+        for e in found:
+            for k in np.flatnonzero(e["free"]):
+                held = _held(e["contacts"][k])
+                if reclines[k] > fit.upright_deg and not held[5:].any():
+                    continue
+                if held.any():
+                    sq = float(_squareness(e["contacts"][k][None], e["gaps"][k][None],
+                                           held[None])[0])
+                    options.append((int(held.sum()), sq, -reclines[k], e["score"], e, k))
+        e, k = _back_option(found, reclines, fit)
+        if not options:
+            assert e is found[0] and k == 0
+            continue
+        most = max(o[0] for o in options)
+        *_, e_ref, k_ref = max((o for o in options if o[0] >= most - 2),
+                               key=lambda o: (o[1], o[2], o[0], o[3]))
+        assert e is e_ref and k == k_ref
 
 
 def test_seat_candidates_join_cushions_at_one_height_and_keep_a_table_apart():

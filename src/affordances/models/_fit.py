@@ -47,6 +47,9 @@ __all__ = ["SeatFit", "BackFit", "fit_seat", "PointIndex", "ROW_UNKNOWN", "ROW_F
            "ROW_SUPPORTED"]
 
 UP = np.array([0.0, 0.0, 1.0])
+LOWER_GROUPS = ("thigh", "shank", "foot")
+UPPER_GROUPS = ("buttocks", "trunk", "head")
+"""The legs are tested once per placement, the upper body once per recline."""
 ROW_UNKNOWN, ROW_FREE, ROW_SUPPORTED = 0, 1, 2
 """States of a row of the back-contact segment."""
 
@@ -268,6 +271,8 @@ class PointIndex:
         ij = np.floor((xy - self.origin) / self.cell_m).astype(np.int64)
         self.shape = tuple(ij.max(axis=0) + 1) if len(ij) else (1, 1)
         key = ij[:, 0] * self.shape[1] + ij[:, 1]
+        if self.shape[0] * self.shape[1] <= np.iinfo(np.uint16).max:
+            key = key.astype(np.uint16)      # a stable sort of 16-bit keys is a radix sort
         order = np.argsort(key, kind="stable")
         self.points = points_world
         self.rows = rows[order]
@@ -373,15 +378,18 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
                   f"direction (D_max {params.d_max:g} x thigh length {L_bp:.2f} m)"
                   if too_deep else "no room for the body on it")
         return [SeatFit(Check(False, (reason,), {"height_m": h}), counts=counts)]
-    exact = cKDTree(local) if len(local) else None   # for the legs (see _collisions)
+    # exact distances for the legs (see _collisions); a point higher than every shank and
+    # foot sample by more than their radius cannot decide a collision
+    legs_top = max(_legs_top(pose_template(body, *leg, spacing_m=fit.sample_spacing_m))
+                   for leg in legs) + h
+    below = local[:, 2] <= legs_top
+    exact = cKDTree(local[below]) if below.any() else None
     angles = np.array([hy[0] for hy in hyps])
     Y0 = np.array([hy[1] for hy in hyps])
     XB = np.array([hy[2] for hy in hyps])
     R = _rotations(angles)
     fwd, left = R[:, :, 0], R[:, :, 1]
     n_h = len(hyps)
-    lower_groups = ("thigh", "shank", "foot")
-    upper_groups = ("buttocks", "trunk", "head")
     fail = {"legs": 0, "support": 0, "deep": 0, "observed": 0, "feet": 0, "collision": 0}
     group_hits = np.zeros(len(GROUPS), dtype=np.int64)
     found = []  # per valid (hypothesis, leg pose): its evaluation
@@ -390,8 +398,9 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
         up_tmpl = pose_template(body, *leg, spacing_m=fit.sample_spacing_m)
         bx = up_tmpl.sites["buttock_rear"][0]
         t = (XB - bx)[:, None] * fwd + Y0[:, None] * left + (h - up_tmpl.seat_z_m) * UP
-        low = _collisions(up_tmpl, R, t, dist, fit, lower_groups, seat_h=h, exact=exact)
-        n_low = low.sum(axis=(1, 2))
+        low, low_groups = _collisions(up_tmpl, R, t, dist, fit, LOWER_GROUPS, seat_h=h,
+                                      exact=exact)
+        n_low = low.sum(axis=1)
         frac, observed, rear_frac, extent = _seat_support(up_tmpl, R, t, support, lo, cell,
                                                           space, fit, L_bp, hb)
         # the paper's D_min: the seat carries at least D_min of the observed footprint and
@@ -422,31 +431,26 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
         seen = observed >= fit.min_observed
         feet_free = _feet_free(up_tmpl, R, t, space)
         base = (n_low <= fit.max_colliding_samples) & supported & seen & ~feet_free
-        # the upper body may lean back (up to gamma) to stay out of a backrest's way
+        # the upper body may lean back (up to gamma) to stay out of a backrest's way: here
+        # only the least recline that is free counts (the backs of the placements at the
+        # chosen places are swept over every recline below, in _sweep_reclines)
         upper_free = np.zeros((n_h, len(reclines)), dtype=bool)
-        gaps = np.full((n_h, len(reclines), fit.back_rows, fit.back_cols), np.inf,
-                       dtype=np.float32)
         n_up_best = np.full(n_h, np.iinfo(np.int64).max)
         up_hits = np.zeros((n_h, len(GROUPS)), dtype=bool)
-        bi = np.flatnonzero(base)
+        todo = np.flatnonzero(base)
         for k, rec in enumerate(reclines):
-            if not len(bi):
+            if not len(todo):
                 break
             tmpl = pose_template(body, *leg, rec, spacing_m=fit.sample_spacing_m)
-            up = _collisions(tmpl, R[bi], t[bi], dist, fit, upper_groups, seat_h=h)
-            n_up = up.sum(axis=(1, 2))
-            ok = n_low[bi] + n_up <= fit.max_colliding_samples
-            upper_free[bi, k] = ok
-            better = n_up < n_up_best[bi]
-            n_up_best[bi[better]] = n_up[better]
-            up_hits[bi[better]] = up[better].any(axis=1)
-            grid, n_out = _back_grid(tmpl, body, fit)
-            # touching: a surface behind the back within contact_m (probed from half of
-            # that behind it, so that an edge below or beside the row does not count)
-            probe = grid.reshape(-1, 3) + n_out * (fit.contact_m / 2)
-            Wg = _place(R[bi], t[bi], probe)
-            gaps[bi, k] = dist.distance(Wg.reshape(-1, 3)).reshape(
-                len(bi), fit.back_rows, fit.back_cols)
+            up, up_groups = _collisions(tmpl, R[todo], t[todo], dist, fit, UPPER_GROUPS,
+                                        seat_h=h)
+            n_up = up.sum(axis=1)
+            ok = n_low[todo] + n_up <= fit.max_colliding_samples
+            upper_free[todo, k] = ok
+            better = n_up < n_up_best[todo]
+            n_up_best[todo[better]] = n_up[better]
+            up_hits[todo[better]] = _group_any(up[better], up_groups)
+            todo = todo[~ok]
         free_any = upper_free.any(axis=1)
         valid = base & free_any
         # why each placement failed, the first test it fails in this order
@@ -462,7 +466,7 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
         rest &= ~feet_free
         collides = low_hit | (rest & ~free_any)
         fail["collision"] += int((rest & ~free_any).sum())
-        group_hits += (low.any(axis=1) | up_hits)[collides].sum(axis=0)
+        group_hits += (_group_any(low, low_groups) | up_hits)[collides].sum(axis=0)
         vi = np.flatnonzero(valid)
         if not len(vi):
             continue
@@ -483,8 +487,7 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
                           "places": max(1, int(hyps[i][4] // hb)) if params.multi_seat else 1,
                           "t": t[i], "support": float(frac[i]), "observed": float(observed[i]),
                           "unknown": float(unknown[j]), "recline_index": int(first[j]),
-                          "free": upper_free[i], "gaps": gaps[i],
-                          "contacts": gaps[i] <= fit.contact_m / 2 + 0.005})
+                          "n_low": int(n_low[i])})
     counts.update(fail)
     counts.update({f"collide_{g}": int(group_hits[i]) for i, g in enumerate(GROUPS)
                    if group_hits[i]})
@@ -501,6 +504,7 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
         tmpl = pose_template(body, *e["leg"], reclines[e["recline_index"]],
                              spacing_m=fit.sample_spacing_m)
         width, depth = hyps[e["i"]][4], hyps[e["i"]][3]
+        _sweep_reclines(here, reclines, dist, body, fit, h)
         back = _fit_back(here, reclines, dist, local, local_rows, space, body, params, fit, h)
         values = {"height_m": h, "support": e["support"], "observed": e["observed"],
                   "unknown": e["unknown"], "places": e["places"], "width_m": width,
@@ -509,6 +513,36 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
                            e["R"][:, 0].copy(), e["support"], e["observed"], e["unknown"],
                            e["places"], width, depth, back, counts))
     return out
+
+
+def _sweep_reclines(entries, reclines, dist, body, fit, h):
+    """Per placement (an entry of ``found`` that has none yet): whether the upper body is
+    free at each recline (``free``), and the gaps behind its back-contact rows
+    (``gaps``, ``contacts``), for the back's search."""
+    todo = [e for e in entries if "free" not in e]
+    legs = {}
+    for e in todo:
+        legs.setdefault(e["leg"], []).append(e)
+    for leg, group in legs.items():
+        R = np.stack([e["R"] for e in group])
+        t = np.stack([e["t"] for e in group])
+        n_low = np.array([e["n_low"] for e in group])
+        free = np.zeros((len(group), len(reclines)), dtype=bool)
+        gaps = np.full((len(group), len(reclines), fit.back_rows, fit.back_cols), np.inf,
+                       dtype=np.float32)
+        for k, rec in enumerate(reclines):
+            tmpl = pose_template(body, *leg, rec, spacing_m=fit.sample_spacing_m)
+            up, _ = _collisions(tmpl, R, t, dist, fit, UPPER_GROUPS, seat_h=h)
+            free[:, k] = n_low + up.sum(axis=1) <= fit.max_colliding_samples
+            grid, n_out = _back_grid(tmpl, body, fit)
+            # touching: a surface behind the back within contact_m (probed from half of
+            # that behind it, so that an edge below or beside the row does not count)
+            probe = grid.reshape(-1, 3) + n_out * (fit.contact_m / 2)
+            gaps[:, k] = dist.distance(_place(R, t, probe).reshape(-1, 3)).reshape(
+                len(group), fit.back_rows, fit.back_cols)
+        for j, e in enumerate(group):
+            e["free"], e["gaps"] = free[j], gaps[j]
+            e["contacts"] = gaps[j] <= fit.contact_m / 2 + 0.005
 
 
 def _places(found, spacing_m, at_most):
@@ -554,11 +588,11 @@ def _hypotheses(cand, fit, params, extra_facings, L_bp, hb):
             n = min(fit.max_lateral_positions,
                     int(np.floor((width - hb) / fit.lateral_step_m)) + 1)
             lats = np.linspace(b0 + hb / 2, b1 - hb / 2, max(n, 1))
-        for y0 in lats:
-            strip = np.abs(b - y0) <= hb / 2
-            if strip.sum() < 5:
+        strips = np.abs(b[None, :] - lats[:, None]) <= hb / 2
+        fronts, rears = _masked_quantiles(a, strips, (0.98, 0.02))
+        for y0, n_in, a_f, a_r in zip(lats, strips.sum(axis=1), fronts, rears, strict=True):
+            if n_in < 5:
                 continue
-            a_f, a_r = np.quantile(a[strip], [0.98, 0.02])
             depth = float(a_f - a_r)
             if depth > params.d_max * L_bp:
                 too_deep += 1
@@ -569,6 +603,31 @@ def _hypotheses(cand, fit, params, extra_facings, L_bp, hb):
             for x_b in np.linspace(x_lo, x_hi, max(2, min(n_x, fit.max_depth_positions))):
                 hyps.append((float(ang), float(y0), float(x_b), depth, width))
     return hyps, too_deep
+
+
+def _masked_quantiles(values, masks, qs):
+    """``np.quantile(values[m], q)`` (its default, linear method) for every row ``m`` of
+    ``masks`` (L, N) and every q, in one pass: a tuple of (L,) arrays (NaN for an empty
+    row)."""
+    order = np.argsort(values, kind="stable")
+    v = values[order]
+    ranks = np.cumsum(masks[:, order], axis=1)              # (L, N) members up to here
+    n = ranks[:, -1] if ranks.shape[1] else np.zeros(len(masks), dtype=np.int64)
+    rows = np.arange(len(masks))
+    out = []
+    for q in qs:
+        vi = (n - 1) * float(q)
+        prev = np.floor(vi)
+        gamma = vi - prev
+        prev = np.clip(prev.astype(np.int64), 0, np.maximum(n - 1, 0))
+        nxt = np.minimum(prev + 1, np.maximum(n - 1, 0))
+        # the k-th member (0-based) is where the running count first exceeds k
+        lo_v = v[np.argmax(ranks > prev[:, None], axis=1)] if len(v) else np.zeros(len(n))
+        hi_v = v[np.argmax(ranks > nxt[:, None], axis=1)] if len(v) else np.zeros(len(n))
+        diff = hi_v - lo_v
+        val = np.where(gamma >= 0.5, hi_v - diff * (1 - gamma), lo_v + diff * gamma)
+        out.append(np.where(n > 0, val, np.nan)[rows])
+    return tuple(out)
 
 
 def _seat_support(tmpl, R, t, support, lo, cell, space, fit, L_bp, hb):
@@ -667,8 +726,23 @@ def _feet_free(tmpl, R, t, space):
     return (st[:, :2] == FREE).all(axis=1) | (st[:, 2:] == FREE).all(axis=1)
 
 
+def _legs_top(tmpl):
+    """Highest reach of the shanks' and feet's capsules above the seat (agent frame)."""
+    legs = tmpl.group_mask(("shank", "foot"))
+    return float(np.max(tmpl.samples[legs, 2] + tmpl.radius_m[legs]) - tmpl.seat_z_m)
+
+
+def _group_any(hit, group):
+    """(H, len(GROUPS)) bool: some sample of each group collides, of (H, S) ``hit`` and
+    the (S,) group of each sample."""
+    out = np.zeros((len(hit), len(GROUPS)), dtype=bool)
+    for g in np.unique(group):
+        out[:, g] = hit[:, group == g].any(axis=1)
+    return out
+
+
 def _collisions(tmpl, R, t, dist, fit, groups=COLLISION_GROUPS, seat_h=None, exact=None):
-    """(H, S, G) bool: sample s of placement h collides (per group column).
+    """(H, S) bool: sample s of placement h collides; and the (S,) group of each sample.
 
     With ``seat_h``, the buttocks and thighs rest on the seat: a surface at seat height
     (in the seat band) below them is what holds them, not an obstacle (on a seat above
@@ -702,9 +776,7 @@ def _collisions(tmpl, R, t, dist, fit, groups=COLLISION_GROUPS, seat_h=None, exa
                 seat = (nz >= seat_h + fit.seat_band_m[0]) & (nz <= seat_h + fit.seat_band_m[1]) \
                     & (nz < W[..., 2])
             hit &= ~(seat & on_seat[None, :])
-    out = np.zeros(hit.shape + (len(GROUPS),), dtype=bool)
-    out[:, np.arange(len(grp)), grp] = hit
-    return out
+    return hit, grp
 
 
 def _tolerance(group, fit):
@@ -767,26 +839,7 @@ def _fit_back(found, reclines, dist, local, local_rows, space, body, params, fit
     nearly the most rows of the back compete: the one squarest to its support wins, then
     the one reclined least; its rows are then classified supported, free or unknown.
     """
-    options = []
-    for e in found:
-        for k in np.flatnonzero(e["free"]):
-            c = e["contacts"][k]
-            held = _held(c)
-            if reclines[k] > fit.upright_deg and not held[len(held) // 2:].any():
-                # leaning back, a trunk held only below the middle of its back tips over
-                continue
-            if held.any():
-                options.append((int(held.sum()), _squareness(c, e["gaps"][k], held),
-                                -float(reclines[k]), e["score"], e, k))
-    if not options:  # nothing holds the back: report the best seat
-        e = found[0]
-        k = e["recline_index"]
-    else:
-        # nearly the most rows held (within two), then square to the support, then the
-        # least recline: an agent leans on a backrest as it stands, not askew
-        most = max(o[0] for o in options)
-        near = [o for o in options if o[0] >= most - 2]
-        *_, e, k = max(near, key=lambda o: (o[1], o[2], o[0], o[3]))
+    e, k = _back_option(found, reclines, fit)
     tmpl = pose_template(body, *e["leg"], reclines[k], spacing_m=fit.sample_spacing_m)
     contact = e["contacts"][k]
     R, t, places = e["R"], e["t"], e["places"]
@@ -860,29 +913,58 @@ def _fit_back(found, reclines, dist, local, local_rows, space, body, params, fit
                    back_rows, a2w, tmpl)
 
 
+def _back_option(found, reclines, fit):
+    """The (placement, recline index) whose back leans on something best.
+
+    Among all collision-free (placement, recline) pairs, those holding nearly the most
+    rows of the back (within two) compete: the squarest to its support wins, then the
+    least reclined, the most rows held, the best seat score, the first found. Where
+    nothing holds the back: the best seat, upright as it fits.
+    """
+    free = np.stack([e["free"] for e in found])                 # (F, K)
+    contact = np.stack([e["contacts"] for e in found])          # (F, K, R, C)
+    gaps = np.stack([e["gaps"] for e in found])
+    held = _held(contact)                                       # (F, K, R)
+    n_held = held.sum(axis=-1)
+    rec = np.asarray(reclines, dtype=np.float64)[None, :]
+    # leaning back, a trunk held only below the middle of its back tips over
+    tips = (rec > fit.upright_deg) & ~held[..., held.shape[-1] // 2:].any(axis=-1)
+    ok = free & ~tips & (n_held > 0)
+    if not ok.any():
+        return found[0], found[0]["recline_index"]
+    near = ok & (n_held >= n_held[ok].max() - 2)
+    f_i, k_i = np.nonzero(near)                                 # placement order, then recline
+    sq = _squareness(contact[f_i, k_i], gaps[f_i, k_i], held[f_i, k_i])
+    score = np.array([found[f]["score"] for f in f_i])
+    best = np.lexsort((-score, -n_held[f_i, k_i], reclines[k_i] * 1.0, -sq))[0]
+    return found[f_i[best]], int(k_i[best])
+
+
 def _held(contact):
-    """(R,) bool: rows of the back held across their middle.
+    """(..., R) bool: rows of the back held across their middle, of (..., R, C) contacts.
 
     A row is held where it touches in its middle column, or on both sides of it: a
     surface that touches only one edge of the back (a wall or a bed's side at an angle)
     does not hold it.
     """
-    c = contact.shape[1] // 2
-    left, right = contact[:, :c].any(axis=1), contact[:, c + 1:].any(axis=1)
-    middle = contact[:, c] if contact.shape[1] % 2 else np.zeros(len(contact), dtype=bool)
+    c = contact.shape[-1] // 2
+    left, right = contact[..., :c].any(axis=-1), contact[..., c + 1:].any(axis=-1)
+    middle = contact[..., c] if contact.shape[-1] % 2 else np.zeros(contact.shape[:-1], bool)
     return middle | (left & right)
 
 
 def _squareness(contact, gaps, held):
-    """Minus the difference (m, to 1 cm) between the gaps behind the left and the right
-    side of the back in the held rows: 0 for a back square to its support."""
-    g = np.where(contact, gaps, np.nan)[held]
-    half = contact.shape[1] // 2
+    """(N,) minus the difference (m, to 1 cm) between the gaps behind the left and the
+    right side of the back in the held rows, of (N, R, C) contacts and gaps and (N, R)
+    held rows: 0 for a back square to its support."""
+    half = contact.shape[-1] // 2
     sides = []
-    for part in (g[:, :half], g[:, -half:]):
-        ok = np.isfinite(part)
-        sides.append(float(part[ok].mean()) if ok.any() else 0.0)
-    return -round(abs(sides[0] - sides[1]), 2)
+    for cols in (slice(0, half), slice(contact.shape[-1] - half, None)):
+        use = contact[..., cols] & held[..., None]
+        n = use.sum(axis=(1, 2))
+        total = np.where(use, gaps[..., cols], 0.0).sum(axis=(1, 2))
+        sides.append(np.where(n > 0, total / np.maximum(n, 1), 0.0))
+    return -np.round(np.abs(sides[0] - sides[1]), 2)
 
 
 def _held_share(rows):

@@ -92,9 +92,9 @@ def pose_template(body, hip_flexion_deg, knee_flexion_deg, ankle_deg, recline_de
                         ankle_deg=ankle_deg, trunk_recline_deg=recline_deg)
     frames = forward_kinematics(body, pose, return_frames=True)
     joints = {k: T[:3, 3].copy() for k, T in frames.items()}
-    upright = forward_kinematics(body, sitting_pose(body, hip_flexion_deg=hip_flexion_deg,
-                                                    knee_flexion_deg=knee_flexion_deg,
-                                                    ankle_deg=ankle_deg))
+    # the upright pose of these legs: this one, or the (cached) template without recline
+    upright = joints if float(recline_deg) == 0.0 else pose_template(
+        body, hip_flexion_deg, knee_flexion_deg, ankle_deg, 0.0, spacing_m=spacing_m).joints
     capsules = body_capsules(body, frames=frames)
     samples, radius, group, _ = capsule_samples(capsules, spacing_m)
     names = ("buttock_rear", "seat_contact", "knee_back_l", "knee_back_r", "heel_l", "heel_r",
