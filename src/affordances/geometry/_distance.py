@@ -116,11 +116,16 @@ def distance_field(points, lo_m, hi_m, *, voxel_m=0.03, min_count=2):
         raise ParameterError(f"a {shape.tolist()} voxel grid is too large; use a coarser voxel "
                              "or a smaller region")
     p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    idx = np.floor((p - lo) / voxel_m)
+    # a column at a time: reductions across an (N, 3) array's rows are slow
+    ok = np.ones(len(p), dtype=bool)
+    cols = []
     with np.errstate(invalid="ignore"):
-        ok = np.all((idx >= 0) & (idx < shape), axis=1)
-    idx = idx[ok].astype(np.int64)
-    flat = np.ravel_multi_index(idx.T, tuple(shape)) if len(idx) else np.zeros(0, np.int64)
+        for k in range(3):
+            c = np.floor((p[:, k] - lo[k]) / voxel_m)
+            ok &= (c >= 0) & (c < shape[k])
+            cols.append(c)
+    ix, iy, iz = (c[ok].astype(np.int64) for c in cols)
+    flat = (ix * shape[1] + iy) * shape[2] + iz
     n_vox = int(np.prod(shape))
     counts = np.bincount(flat, minlength=n_vox)
     occupied = (counts >= max(1, int(min_count))).reshape(tuple(shape))

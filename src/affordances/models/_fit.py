@@ -265,33 +265,40 @@ class PointIndex:
         if rows is None:
             rows = np.flatnonzero(np.isfinite(points_world[:, 0]))
         rows = np.asarray(rows, dtype=np.int64)
-        xy = points_world[rows, :2]
+        # one contiguous column at a time: reductions down an (N, 3) array's rows are slow
+        x, y = points_world[rows, 0], points_world[rows, 1]
         self.cell_m = float(cell_m)
-        self.origin = xy.min(axis=0) if len(xy) else np.zeros(2)
-        ij = np.floor((xy - self.origin) / self.cell_m).astype(np.int64)
-        self.shape = tuple(ij.max(axis=0) + 1) if len(ij) else (1, 1)
-        key = ij[:, 0] * self.shape[1] + ij[:, 1]
+        self.origin = np.array([x.min(), y.min()]) if len(rows) else np.zeros(2)
+        i = ((x - self.origin[0]) * (1.0 / self.cell_m)).astype(np.int64)
+        j = ((y - self.origin[1]) * (1.0 / self.cell_m)).astype(np.int64)
+        self.shape = (int(i.max()) + 1, int(j.max()) + 1) if len(rows) else (1, 1)
+        key = i * self.shape[1] + j
         if self.shape[0] * self.shape[1] <= np.iinfo(np.uint16).max:
             key = key.astype(np.uint16)      # a stable sort of 16-bit keys is a radix sort
         order = np.argsort(key, kind="stable")
         self.points = points_world
         self.rows = rows[order]
+        # the points' coordinates in bucket order, a contiguous column each
+        self._xyz = tuple(np.ascontiguousarray(points_world[self.rows, k]) for k in range(3))
         self.starts = np.searchsorted(key[order], np.arange(self.shape[0] * self.shape[1] + 1))
 
     def crop(self, lo, hi):
         """Sorted rows of the points inside the box ``lo`` .. ``hi`` (inclusive)."""
-        a = np.floor((np.asarray(lo[:2]) - self.origin) / self.cell_m).astype(np.int64)
-        b = np.floor((np.asarray(hi[:2]) - self.origin) / self.cell_m).astype(np.int64)
+        # the buckets' own arithmetic, so that a point on a bucket's edge is not lost
+        a = np.floor((np.asarray(lo[:2]) - self.origin) * (1.0 / self.cell_m)).astype(np.int64)
+        b = np.floor((np.asarray(hi[:2]) - self.origin) * (1.0 / self.cell_m)).astype(np.int64)
         a = np.maximum(a, 0)
         b = np.minimum(b, np.asarray(self.shape) - 1)
         if np.any(b < a):
             return np.zeros(0, dtype=np.int64)
-        parts = [self.rows[self.starts[i * self.shape[1] + a[1]]:
-                           self.starts[i * self.shape[1] + b[1] + 1]]
+        spans = [(self.starts[i * self.shape[1] + a[1]], self.starts[i * self.shape[1] + b[1] + 1])
                  for i in range(a[0], b[0] + 1)]
-        rows = np.concatenate(parts)
-        p = self.points[rows]
-        inside = np.all((p >= lo) & (p <= hi), axis=1)
+        inside = None
+        for k in range(3):
+            c = np.concatenate([self._xyz[k][s:e] for s, e in spans])
+            ok = (c >= lo[k]) & (c <= hi[k])
+            inside = ok if inside is None else inside & ok
+        rows = np.concatenate([self.rows[s:e] for s, e in spans])
         return np.sort(rows[inside])
 
 
@@ -516,33 +523,48 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
 
 
 def _sweep_reclines(entries, reclines, dist, body, fit, h):
-    """Per placement (an entry of ``found`` that has none yet): whether the upper body is
-    free at each recline (``free``), and the gaps behind its back-contact rows
-    (``gaps``, ``contacts``), for the back's search."""
+    """Per placement (an entry of ``found`` that has none yet): the gaps behind its
+    back-contact rows at each recline (``gaps``, ``contacts``) and whether the upper body
+    is free there (``free``), for the back's search.
+
+    Freedom is tested only where it can matter: below the least free recline (the
+    search's ``recline_index``) the body collided, at it it is free, and a recline whose
+    back touches nothing, or tips over, is no option for :func:`_back_option` anyway.
+    """
     todo = [e for e in entries if "free" not in e]
     legs = {}
     for e in todo:
         legs.setdefault(e["leg"], []).append(e)
+    thr = fit.contact_m / 2 + 0.005
     for leg, group in legs.items():
         R = np.stack([e["R"] for e in group])
         t = np.stack([e["t"] for e in group])
         n_low = np.array([e["n_low"] for e in group])
-        free = np.zeros((len(group), len(reclines)), dtype=bool)
+        first = np.array([e["recline_index"] for e in group])
         gaps = np.full((len(group), len(reclines), fit.back_rows, fit.back_cols), np.inf,
                        dtype=np.float32)
-        for k, rec in enumerate(reclines):
-            tmpl = pose_template(body, *leg, rec, spacing_m=fit.sample_spacing_m)
-            up, _ = _collisions(tmpl, R, t, dist, fit, UPPER_GROUPS, seat_h=h)
-            free[:, k] = n_low + up.sum(axis=1) <= fit.max_colliding_samples
+        tmpls = [pose_template(body, *leg, rec, spacing_m=fit.sample_spacing_m)
+                 for rec in reclines]
+        for k, tmpl in enumerate(tmpls):
             grid, n_out = _back_grid(tmpl, body, fit)
             # touching: a surface behind the back within contact_m (probed from half of
             # that behind it, so that an edge below or beside the row does not count)
             probe = grid.reshape(-1, 3) + n_out * (fit.contact_m / 2)
             gaps[:, k] = dist.distance(_place(R, t, probe).reshape(-1, 3)).reshape(
                 len(group), fit.back_rows, fit.back_cols)
+        contacts = gaps <= thr
+        held = _held(contacts)
+        tips = (np.asarray(reclines)[None, :] > fit.upright_deg) \
+            & ~held[..., held.shape[-1] // 2:].any(axis=-1)
+        ks = np.arange(len(reclines))[None, :]
+        free = ks == first[:, None]
+        need = (ks > first[:, None]) & held.any(axis=-1) & ~tips
+        for k in np.flatnonzero(need.any(axis=0)):
+            rows = np.flatnonzero(need[:, k])
+            up, _ = _collisions(tmpls[k], R[rows], t[rows], dist, fit, UPPER_GROUPS, seat_h=h)
+            free[rows, k] = n_low[rows] + up.sum(axis=1) <= fit.max_colliding_samples
         for j, e in enumerate(group):
-            e["free"], e["gaps"] = free[j], gaps[j]
-            e["contacts"] = gaps[j] <= fit.contact_m / 2 + 0.005
+            e["free"], e["gaps"], e["contacts"] = free[j], gaps[j], contacts[j]
 
 
 def _places(found, spacing_m, at_most):
