@@ -763,6 +763,20 @@ def _group_any(hit, group):
     return out
 
 
+def _group_samples(tmpl, groups):
+    """A template's samples of some groups: points, radii, groups, and which are legs
+    (shank, foot) and which rest on the seat; kept on the (cached, immutable) template."""
+    memo = tmpl.__dict__.setdefault("_group_samples", {})
+    key = tuple(groups)
+    if key not in memo:
+        mask = tmpl.group_mask(groups)
+        grp = tmpl.group[mask]
+        memo[key] = (tmpl.samples[mask], tmpl.radius_m[mask], grp,
+                     np.isin(grp, [GROUPS.index("shank"), GROUPS.index("foot")]),
+                     np.isin(grp, [GROUPS.index(g) for g in SEAT_GROUPS]))
+    return memo[key]
+
+
 def _collisions(tmpl, R, t, dist, fit, groups=COLLISION_GROUPS, seat_h=None, exact=None):
     """(H, S) bool: sample s of placement h collides; and the (S,) group of each sample.
 
@@ -770,16 +784,14 @@ def _collisions(tmpl, R, t, dist, fit, groups=COLLISION_GROUPS, seat_h=None, exa
     (in the seat band) below them is what holds them, not an obstacle (on a seat above
     popliteal height the thighs slope down to the knees and press into it).
     """
-    mask = tmpl.group_mask(groups)
-    pts, rad, grp = tmpl.samples[mask], tmpl.radius_m[mask], tmpl.group[mask]
-    tol = np.array([_tolerance(GROUPS[g], fit) for g in grp])
+    pts, rad, grp, legs, on_seat = _group_samples(tmpl, groups)
+    tol = np.array([_tolerance(g, fit) for g in GROUPS])[grp]
     W = _place(R, t, pts)
     dd, near = dist.nearest(W.reshape(-1, 3))
     dd = dd.reshape(W.shape[:2])
     if exact is not None:
         # the voxel field is coarse: a shank crossing a thin surface (a mattress under a
         # pillow, a table top) can pass between voxel means; near ones get the true distance
-        legs = np.isin(grp, [GROUPS.index("shank"), GROUPS.index("foot")])
         close = legs[None, :] & (dd < (rad + dist.voxel_m)[None, :])
         if close.any():
             dd[close] = np.minimum(dd[close], exact.query(W[close], workers=1)[0])
@@ -790,7 +802,6 @@ def _collisions(tmpl, R, t, dist, fit, groups=COLLISION_GROUPS, seat_h=None, exa
     else:
         hit = dd < (rad - tol)[None, :]
     if seat_h is not None:
-        on_seat = np.isin(grp, [GROUPS.index(g) for g in SEAT_GROUPS])
         if on_seat.any():
             nz = near[:, 2].reshape(W.shape[:2])
             with np.errstate(invalid="ignore"):
