@@ -18,7 +18,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import open3d as o3d
 from scipy import sparse
 from scipy.sparse.csgraph import connected_components
 
@@ -170,6 +169,8 @@ def segment_ransac(points, *, params=None, up=None, viewpoint=(0.0, 0.0, 0.0), i
     if len(points) < max(params.min_points, params.knn):
         timings.update(normals=0.0, ransac=0.0)
         return []
+    import open3d as o3d  # here, not at import: it takes seconds and only the baseline uses it
+
     t0 = time.perf_counter()
     o3d.utility.random.seed(int(seed))
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
