@@ -36,9 +36,10 @@ import numpy as np  # noqa: E402
 from affordances import io  # noqa: E402
 from affordances.cloud import Intrinsics, PointCloud  # noqa: E402
 from affordances.detect import (  # noqa: E402
+    METHODS,
     SEGMENTATION_METHODS,
     build_environment,
-    detect_in_environment,
+    detector,
     resolve_body,
 )
 from affordances.errors import AffordancesError  # noqa: E402
@@ -104,15 +105,17 @@ class Sequence:
         return PointCloud(k.backproject(depth), None, "camera", depth.shape, k), self.up
 
 
-def run(seq, *, method="auto", agent=None, params=None, quiet=False, out=sys.stdout):
+def run(seq, *, method="planes", segmentation="auto", agent=None, params=None, quiet=False,
+        out=sys.stdout):
     """Replay ``seq`` in real time, detect on the newest frame each time; return the stats."""
     body = resolve_body(agent)
     params = params or AffordanceParams()
+    detect_fn = detector(method)
 
     def detect_frame(i):
         cloud, up = seq.cloud(i)
-        env = build_environment(cloud, up=up, method=method)
-        return detect_in_environment(env, params, body)
+        env = build_environment(cloud, up=up, method=segmentation)
+        return detect_fn(env, params, body)
 
     t = time.perf_counter()
     try:
@@ -173,7 +176,10 @@ def main(argv=None, out=sys.stdout):
     ap.add_argument("--fps", type=float, default=30.0,
                     help="frame rate of the sequence (default 30; dataset timestamps win)")
     ap.add_argument("--up", help="up x,y,z in the camera frame, if known")
-    ap.add_argument("--method", default="auto", choices=SEGMENTATION_METHODS)
+    ap.add_argument("--method", default="planes", choices=METHODS,
+                    help="the detector (default planes, the fast one: the body fit takes "
+                         "0.2-2 s a frame, see docs/results.md)")
+    ap.add_argument("--segmentation", default="auto", choices=SEGMENTATION_METHODS)
     ap.add_argument("--agent", default=None, help="body preset or file (default adult-50)")
     ap.add_argument("--quiet", action="store_true", help="only the summary line")
     args = ap.parse_args(argv)
@@ -183,7 +189,8 @@ def main(argv=None, out=sys.stdout):
     up = np.asarray(_floats(args.up, 3, "--up")) if args.up else None
     seq = Sequence(args.source, intrinsics=intr, depth_scale=args.depth_scale, fps=args.fps,
                    up=up)
-    return run(seq, method=args.method, agent=args.agent, quiet=args.quiet, out=out)
+    return run(seq, method=args.method, segmentation=args.segmentation, agent=args.agent,
+               quiet=args.quiet, out=out)
 
 
 if __name__ == "__main__":

@@ -54,7 +54,7 @@ def test_live_loop_detects_on_every_frame_it_takes_and_drops_the_rest(depth_fram
     assert "sitting_with_backrest at 0.4" in out and "Hz achieved" in out
     # a slow sensor (frames 1.5 s apart, detection well under that even on a loaded
     # machine): every frame is taken, and the loop waits for each
-    stats = _live()["main"](argv + ["--fps", "0.67", "--quiet", "--method", "cells"])
+    stats = _live()["main"](argv + ["--fps", "0.67", "--quiet", "--segmentation", "cells"])
     assert stats["processed"] == 3 and stats["dropped"] == 0
     assert stats["wall_s"] >= 2.9
 
@@ -70,7 +70,8 @@ def test_live_loop_reads_a_dataset_folder(depth_frames, capsys):
     (folder / "dataset.json").write_text(json.dumps(
         {"format": "affordance-dataset/1", "name": "live-test", "frames": frames}))
     try:
-        stats = _live()["main"]([str(folder), "--fps", "2", "--method", "cells"])
+        stats = _live()["main"]([str(folder), "--fps", "2", "--segmentation", "cells",
+                                  "--method", "fit"])
     finally:
         (folder / "dataset.json").unlink()
     assert stats["processed"] == 2

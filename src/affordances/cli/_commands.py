@@ -74,6 +74,8 @@ def params_from_args(args):
 
 
 def add_detect(sub):
+    from ..detect import DEFAULT_METHOD
+
     p = sub.add_parser("detect", help="detect sitting affordances in a cloud, depth image or "
                                       "dataset",
                        description="Detect where the agent can sit, with or without backrest. "
@@ -94,7 +96,7 @@ def add_detect(sub):
     p.add_argument("--method", default=None, metavar="NAME",
                    help="the detector: planes (Algorithm 1 over segmented planes; 'paper' is "
                         "another name), fit (the body fitted into the scan) or rules (the "
-                        "HoloToolkit sittable rules); default planes")
+                        f"HoloToolkit sittable rules); default {DEFAULT_METHOD}")
     p.add_argument("--quiet", action="store_true",
                    help="no progress bar on stderr (a dataset input)")
     p.add_argument("--rerun", default=None, metavar="FILE.rrd",
