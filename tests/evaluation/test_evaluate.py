@@ -196,3 +196,20 @@ def test_ignore_up(tiny_dataset, monkeypatch, ignore_up, expected):
     monkeypatch.setattr(affordances.detect, "build_environment", spy)
     evaluate(tiny_dataset, method="rules", ids=["table"], ignore_up=ignore_up)
     assert seen == [expected]
+
+
+def test_the_segmentation_reaches_every_frame_and_is_checked(tiny_dataset, monkeypatch):
+    seen = []
+    real = affordances.detect.build_environment
+
+    def spy(cloud, **kwargs):
+        seen.append(kwargs.get("method"))
+        return real(cloud, **kwargs)
+
+    monkeypatch.setattr(affordances.detect, "build_environment", spy)
+    ev = evaluate(tiny_dataset, method="rules", ids=["chair", "table"],
+                  segmentation="region-growing")
+    assert seen == ["region-growing", "region-growing"]
+    assert ev.to_dict()["options"]["segmentation"] == "region-growing"
+    with pytest.raises(InputError, match="unknown segmentation 'cell'"):
+        evaluate(tiny_dataset, segmentation="cell")

@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from ..detect import DEFAULT_METHOD
+from ..detect import DEFAULT_METHOD, SEGMENTATION_METHODS
 from ._commands import add_input_options, add_model_options, params_from_args
 from ._errors import CliError, report_failed
 from ._progress import progress_bar
@@ -30,6 +30,10 @@ def _common(p):
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--ignore-up", action="store_true",
                    help="estimate up from the data even where a frame gives it")
+    p.add_argument("--segmentation", default="auto", choices=SEGMENTATION_METHODS,
+                   help="the plane segmentation (default auto: the organised path for "
+                        "depth frames, region growing for other clouds; cells: the cell "
+                        "grid)")
     p.add_argument("--limit", type=int, default=None, metavar="N",
                    help="only the first N frames")
     add_batch_options(p)
@@ -235,7 +239,7 @@ def run_evaluate(args):
         ev = evaluate(ds, params, method=args.method, agent=args.agent,
                       ignore_up=args.ignore_up, limit=args.limit, ids=ids, jobs=args.jobs,
                       scheduler=args.scheduler, seed=args.seed, units=args.units, progress=bar,
-                      out=args.out, resume=args.resume)
+                      out=args.out, resume=args.resume, segmentation=args.segmentation)
     written = ev.write(args.out, figures=not args.no_figures) if args.out else []
     if args.json:
         from ..io._write import to_jsonable
@@ -294,7 +298,7 @@ def run_sweep(args):
                        ignore_up=args.ignore_up, limit=args.limit, ids=ids, jobs=args.jobs,
                        scheduler=args.scheduler, seed=args.seed, units=args.units,
                        progress=bar, grid_name=args.grid if has_params else "none",
-                       out=args.out, resume=args.resume)
+                       out=args.out, resume=args.resume, segmentation=args.segmentation)
     written = result.write(args.out, figures=not args.no_figures)
     if args.json:
         from ..io._write import to_jsonable

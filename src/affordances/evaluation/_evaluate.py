@@ -69,6 +69,7 @@ class Evaluation:
     ignore_up: bool = False
     seconds: float = 0.0
     resumed: int = 0
+    segmentation: str = "auto"
 
     @property
     def default(self):
@@ -142,7 +143,7 @@ class Evaluation:
             "options": {"paper_strict": (not first.params.multi_seat)
                         if first.params is not None else None,
                         "agent": self.agent if first.method in PARAM_METHODS else None,
-                        "ignore_up": self.ignore_up},
+                        "ignore_up": self.ignore_up, "segmentation": self.segmentation},
             "ambiguous": {"frames": len(ambiguous), "ids": [o.id for o in ambiguous]},
             "unlabelled": self.unlabelled(),
             "object_errors": [{"id": o.id, "error": o.error} for o in self.outcomes
@@ -189,7 +190,7 @@ def _open(dataset):
 
 def evaluate(dataset, params=None, *, method="planes", agent=None, ignore_up=False, limit=None,
              ids=None, jobs=1, scheduler=None, seed=0, units="m", progress=None, out=None,
-             resume=False):
+             resume=False, segmentation="auto"):
     """Detect in every frame of a dataset and score per view and per object.
 
     Parameters
@@ -209,6 +210,9 @@ def evaluate(dataset, params=None, *, method="planes", agent=None, ignore_up=Fal
         :class:`FrameCache`); nothing else is written here (:meth:`Evaluation.write`).
     resume : bool
         With ``out``: reuse the outcomes an interrupted run with the same options kept.
+    segmentation : str
+        The plane segmentation (:data:`affordances.detect.SEGMENTATION_METHODS`), e.g.
+        ``cells`` to score the cell grid against the default.
 
     Returns
     -------
@@ -221,10 +225,11 @@ def evaluate(dataset, params=None, *, method="planes", agent=None, ignore_up=Fal
     runs = runs_for(method, params)
     body = resolve_body(agent)
     cache = open_cache(out, ds, runs, body, ignore_up=ignore_up, seed=seed, units=units,
-                       resume=resume, min_object_points=MIN_OBJECT_POINTS)
+                       resume=resume, min_object_points=MIN_OBJECT_POINTS,
+                       segmentation=segmentation)
     t0 = time.perf_counter()
     outcomes = tuple(run_frames(ds, runs, agent=body, ignore_up=ignore_up, limit=limit,
                                 ids=ids, jobs=jobs, scheduler=scheduler, seed=seed, units=units,
-                                progress=progress, cache=cache))
+                                progress=progress, cache=cache, segmentation=segmentation))
     return Evaluation(ds.name, runs, outcomes, body.name, ignore_up, time.perf_counter() - t0,
-                      cache.resumed if cache is not None else 0)
+                      cache.resumed if cache is not None else 0, segmentation)

@@ -27,14 +27,15 @@ FOLDER = "frames"
 _SAFE = re.compile(r"[^A-Za-z0-9._-]")
 
 
-def run_fingerprint(dataset, runs, body, *, ignore_up, seed, units, min_object_points):
+def run_fingerprint(dataset, runs, body, *, ignore_up, seed, units, min_object_points,
+                    segmentation="auto"):
     """What makes one frame's outcome: everything but the frame selection and timings."""
     return {"package": __version__, "dataset": dataset.name,
             "root": str(Path(os.fspath(dataset.root)).resolve()),
             "runs": [r.to_dict() for r in runs], "agent": body.name,
             "body": hashlib.sha256(repr(body).encode()).hexdigest()[:16],
             "ignore_up": bool(ignore_up), "seed": int(seed), "units": units,
-            "min_object_points": int(min_object_points)}
+            "min_object_points": int(min_object_points), "segmentation": segmentation}
 
 
 def _entries(dataset):
@@ -129,12 +130,13 @@ class FrameCache:
 
 
 def open_cache(out_dir, dataset, runs, body, *, ignore_up, seed, units, resume,
-               min_object_points):
+               min_object_points, segmentation="auto"):
     """The FrameCache of a run under ``out_dir``, or None without one (``resume`` needs it)."""
     if out_dir is None:
         if resume:
             raise InputError("resume needs the output folder of the interrupted run (--out DIR)")
         return None
     fingerprint = run_fingerprint(dataset, runs, body, ignore_up=ignore_up, seed=seed,
-                                  units=units, min_object_points=min_object_points)
+                                  units=units, min_object_points=min_object_points,
+                                  segmentation=segmentation)
     return FrameCache(out_dir, dataset, fingerprint, resume=resume)

@@ -225,7 +225,7 @@ def failed_outcome(spec, runs, error, stage):
 
 
 def process_frame(dataset, spec, runs, body, *, ignore_up=False, seed=0, units="m",
-                  min_object_points=MIN_OBJECT_POINTS):
+                  min_object_points=MIN_OBJECT_POINTS, segmentation="auto"):
     """Load, segment and detect one frame for every run.
 
     Parameters
@@ -242,6 +242,8 @@ def process_frame(dataset, spec, runs, body, *, ignore_up=False, seed=0, units="
         Unit of the frames' cloud files (see :func:`affordances.io.load_frame`).
     min_object_points : int
         Objects that select fewer valid points are not in view.
+    segmentation : str
+        The plane segmentation (see :func:`~affordances.detect.build_environment`).
 
     Returns
     -------
@@ -283,7 +285,8 @@ def process_frame(dataset, spec, runs, body, *, ignore_up=False, seed=0, units="
                             len(masks) if masks else 0, one_line(exc), stage, timings, **flags)
 
     try:
-        env = build_environment(frame.cloud, up=None if ignore_up else frame.up, seed=seed)
+        env = build_environment(frame.cloud, up=None if ignore_up else frame.up, seed=seed,
+                                method=segmentation)
     except AffordancesError as exc:
         return failed(exc, "segment", t1)
     t2 = time.perf_counter()
@@ -336,7 +339,8 @@ def _specs(dataset, limit, ids):
 
 
 def run_frames(dataset, runs, *, agent=None, ignore_up=False, limit=None, ids=None, jobs=1,
-               scheduler=None, seed=0, units="m", progress=None, cache=None):
+               scheduler=None, seed=0, units="m", progress=None, cache=None,
+               segmentation="auto"):
     """Yield one :class:`FrameOutcome` per frame, in dataset order.
 
     Parameters
@@ -363,13 +367,19 @@ def run_frames(dataset, runs, *, agent=None, ignore_up=False, limit=None, ids=No
     cache : FrameCache, optional
         Frames it holds are taken from it; every frame computed is put into it as soon
         as it completes.
+    segmentation : str
+        The plane segmentation of every frame (see
+        :data:`affordances.detect.SEGMENTATION_METHODS`; ``auto`` by default).
     """
-    from ..detect import resolve_body
+    from ..detect import SEGMENTATION_METHODS, resolve_body
     from ._backends import execute
 
     runs = tuple(runs)
     if not runs:
         raise InputError("nothing to run: give at least one method or parameter set")
+    if segmentation not in SEGMENTATION_METHODS:
+        raise InputError(f"unknown segmentation {segmentation!r}; use one of "
+                         f"{', '.join(SEGMENTATION_METHODS)}")
     specs = _specs(dataset, limit, ids)
     if jobs is None or jobs < 1:
         raise InputError(f"jobs must be at least 1, got {jobs}")
@@ -398,7 +408,8 @@ def run_frames(dataset, runs, *, agent=None, ignore_up=False, limit=None, ids=No
             progress(done, total, fid)
     yield from flush()
     context = {"dataset": dataset, "runs": runs, "body": body,
-               "kw": {"ignore_up": ignore_up, "seed": seed, "units": units}}
+               "kw": {"ignore_up": ignore_up, "seed": seed, "units": units,
+                      "segmentation": segmentation}}
     for out in execute(context, todo, jobs=jobs, scheduler=scheduler):
         if cache is not None:
             cache.put(out)

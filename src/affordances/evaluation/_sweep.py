@@ -297,7 +297,7 @@ def _fmt(v):
 
 def sweep(dataset, sets, *, method="planes", agent=None, ignore_up=False, limit=None, ids=None,
           jobs=1, scheduler=None, seed=0, units="m", progress=None, grid_name="grid", out=None,
-          resume=False):
+          resume=False, segmentation="auto"):
     """Run every parameter set (and/or the rules) on every frame, segmenting each once.
 
     Parameters
@@ -309,7 +309,7 @@ def sweep(dataset, sets, *, method="planes", agent=None, ignore_up=False, limit=
         Detectors, as in :func:`~affordances.evaluation.evaluate`: each parametrised one
         (``planes``, ``fit``) runs every set; ``rules`` adds one row. With more than one
         parametrised detector, groups are named ``<method>-<group>``.
-    agent, ignore_up, limit, ids, jobs, scheduler, seed, units, progress
+    agent, ignore_up, limit, ids, jobs, scheduler, seed, units, progress, segmentation
         See :func:`~affordances.evaluation.run_frames`.
     grid_name : str
         Recorded in the outputs.
@@ -341,7 +341,8 @@ def sweep(dataset, sets, *, method="planes", agent=None, ignore_up=False, limit=
     totals = [SetScores(r) for r in runs]
     body = resolve_body(agent)
     cache = open_cache(out, ds, runs, body, ignore_up=ignore_up, seed=seed, units=units,
-                       resume=resume, min_object_points=MIN_OBJECT_POINTS)
+                       resume=resume, min_object_points=MIN_OBJECT_POINTS,
+                       segmentation=segmentation)
     failed = []
     apart = {"seat_hidden": [], "ambiguous": []}
     seconds = {"load": 0.0, "segment": 0.0, "detect": 0.0}
@@ -349,7 +350,7 @@ def sweep(dataset, sets, *, method="planes", agent=None, ignore_up=False, limit=
     t0 = time.perf_counter()
     for outcome in run_frames(ds, runs, agent=body, ignore_up=ignore_up, limit=limit, ids=ids,
                               jobs=jobs, scheduler=scheduler, seed=seed, units=units,
-                              progress=progress, cache=cache):
+                              progress=progress, cache=cache, segmentation=segmentation):
         n += 1
         if outcome.failed:
             failed.append((outcome.id, outcome.error))

@@ -33,7 +33,7 @@ def _restrict(ev, keep):
     from ..evaluation import Evaluation
 
     return Evaluation(ev.dataset, ev.runs, tuple(o for o in ev.outcomes if o.id in keep),
-                      ev.agent, ev.ignore_up, ev.seconds)
+                      ev.agent, ev.ignore_up, ev.seconds, ev.resumed, ev.segmentation)
 
 
 @dataclass(frozen=True, eq=False)
