@@ -301,3 +301,23 @@ def test_night_stand_beside_a_bed_only_faces_the_room():
     for det in on_stand:
         facing = c2w[:3, :3] @ det.agent_pose.facing
         assert facing[0] > 0.7, facing
+
+
+def test_a_sweep_over_parameters_reuses_the_seats_neighbourhood_and_decides_the_same():
+    # the neighbourhood (points, distance field, support maps) depends on no parameter
+    # of the paper's: kept in env.cache, a second parameter set fits exactly as a fresh run
+    rng = np.random.default_rng(4)
+    chair = CATALOG["low_back_chair"](rng, backrest_height_m=0.28, seat_height_m=0.46)
+    wall = Wall((-2.0, -3.0), (-2.0, 3.0), 2.5)
+    env, first, _ = _fit([(chair, (0.0, 0.0, 0.0))], eye=(2.0, 0.3, 1.3), walls=(wall,))
+    kept = [k for k in env.cache if isinstance(k, tuple) and k[0] == "fit-neighbourhood"]
+    assert len(kept) >= 1 and "fit-index" in env.cache
+    for other in (AffordanceParams(gamma_deg=10.0, d_min=0.6),
+                  AffordanceParams(alpha_deg=20.0, beta_deg=20.0, d_max=1.2)):
+        again = detect_fit_in_environment(env, other, BODY).to_dict()
+        fresh_env = build_environment(env.cloud, up=env.ground.up)
+        fresh = detect_fit_in_environment(fresh_env, other, BODY).to_dict()
+        for d in (again, fresh):
+            d.pop("timings_ms", None)
+        assert again == fresh
+    assert first.affordances[WITH_BACKREST]

@@ -92,14 +92,17 @@ def detect_fit_in_environment(env, params, body, *, input_name=None, fit=None):
     kin = sitting_kinematics(body, params.alpha_deg, params.beta_deg,
                              ankle_tol_deg=params.ankle_tol_deg)
     pts = env.points_world
-    index = PointIndex(pts, env.cloud.valid_index if env.cloud.is_organized else None)
+    index = env.cache.get("fit-index")
+    if index is None:
+        index = env.cache["fit-index"] = PointIndex(
+            pts, env.cloud.valid_index if env.cloud.is_organized else None)
     cands = seat_candidates(env.planes, pts, (kin.min_height_m, kin.max_height_m),
                             horizontal_tol_deg=params.horizontal_tol_deg)
     facings = _backrest_facings(env, cands, params)
     reports, detections, p1, p2 = [], [], [], []
     for cand, extra in zip(cands, facings, strict=True):
         fits = fit_seat(cand, pts, space, body, params, kin, fit=fit, extra_facings=extra,
-                        index=index, noise_m=_noise(env, cand, space_kind))
+                        index=index, noise_m=_noise(env, cand, space_kind), cache=env.cache)
         placed = [(sf, _rows_under(cand, sf, body)) for sf in fits if sf.ok]
         # the support map holds every surface at seat height: a place whose own seat
         # has hardly a point under the body stands on its neighbours (a rail, an arm)

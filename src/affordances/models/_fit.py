@@ -302,8 +302,53 @@ class PointIndex:
         return np.sort(rows[inside])
 
 
+class _Neighbourhood:
+    """What the seated body can reach around one candidate seat: the points, their
+    distance field, and the maps of upward-facing surface at seat height (and, built on
+    first use, the deeper band a bed's duvet and pillows lie in)."""
+
+    def __init__(self, rows, points, lo, hi, dist, support, cell_m, h, fit):
+        self.rows, self.points, self.lo, self.hi = rows, points, lo, hi
+        self.dist, self.support, self.cell_m = dist, support, cell_m
+        self._h, self._fit, self._deep = h, fit, None
+
+    @classmethod
+    def around(cls, cand, points_world, index, body, fit):
+        d = body.dimensions
+        h = float(cand.height_m)
+        reach = d.buttock_knee_length_m + d.foot_length_m + 0.1
+        cxy = cand.points_world[:, :2]
+        lo = np.r_[cxy.min(axis=0) - reach, fit.floor_band_m]
+        hi = np.r_[cxy.max(axis=0) + reach, h + d.sitting_height_m + 0.2]
+        rows = index.crop(lo, hi)
+        local = points_world[rows]
+        dist = distance_field(local, lo, hi, voxel_m=fit.voxel_m,
+                              min_count=fit.min_voxel_points)
+        cell = fit.support_cell_m / 2
+        support = _support_map(local, lo[:2], cell, cls._map_shape(lo, hi, cell),
+                               h + fit.seat_band_m[0], h + fit.seat_band_m[1])
+        return cls(rows, local, lo, hi, dist, support, cell, h, fit)
+
+    @staticmethod
+    def _map_shape(lo, hi, cell):
+        return tuple(np.maximum(np.ceil((hi[:2] - lo[:2]) / cell).astype(int), 1))
+
+    def deep(self):
+        """The deep-support map, its connected parts and each part's widest disk (m)."""
+        if self._deep is None:
+            # a bed's duvet lies a little above the mattress and goes on behind, a pillow
+            # on it a little above the duvet
+            fit, h = self._fit, self._h
+            grid = _support_map(self.points, self.lo[:2], self.cell_m,
+                                self._map_shape(self.lo, self.hi, self.cell_m),
+                                h + fit.seat_band_m[0] - fit.cover_m,
+                                h + fit.seat_band_m[1] + fit.cover_m)
+            self._deep = (grid, *_widest_inside(grid, self.cell_m))
+        return self._deep
+
+
 def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_facings=(),
-             index=None, noise_m=0.0):
+             index=None, noise_m=0.0, cache=None):
     """Fit the seated agent onto one candidate seat.
 
     Parameters
@@ -330,6 +375,10 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
     noise_m : float
         The sensor's depth noise at this seat (metres; it grows with the square of the
         range): added to every tolerance, to the seat band and to the contact distance.
+    cache : dict, optional
+        Keeps the seat's neighbourhood (its points, distance field and support maps: what
+        no parameter but the fit's own changes), so that fitting the same seat again with
+        other alpha .. D_max (a sweep) does not rebuild it.
 
     Returns
     -------
@@ -363,20 +412,16 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
     if reclines[-1] < params.gamma_deg - 1e-9:
         reclines = np.r_[reclines, params.gamma_deg]
 
-    # the neighbourhood: everything the seated body can reach
-    reach = d.buttock_knee_length_m + d.foot_length_m + 0.1
-    cxy = cand.points_world[:, :2]
-    lo = np.r_[cxy.min(axis=0) - reach, fit.floor_band_m]
-    hi = np.r_[cxy.max(axis=0) + reach, h + d.sitting_height_m + 0.2]
     if not isinstance(index, PointIndex):
         index = PointIndex(points_world, index)
-    local_rows = index.crop(lo, hi)
-    local = points_world[local_rows]
-    dist = distance_field(local, lo, hi, voxel_m=fit.voxel_m, min_count=fit.min_voxel_points)
-    cell = fit.support_cell_m / 2
-    map_shape = tuple(np.maximum(np.ceil((hi[:2] - lo[:2]) / cell).astype(int), 1))
-    support = _support_map(local, lo[:2], cell, map_shape, h + fit.seat_band_m[0],
-                           h + fit.seat_band_m[1])
+    key = ("fit-neighbourhood", tuple(cand.plane_ids), h, id(body), fit)
+    near = cache.get(key) if cache is not None else None
+    if near is None:
+        near = _Neighbourhood.around(cand, points_world, index, body, fit)
+        if cache is not None:
+            cache[key] = near
+    local_rows, local, lo = near.rows, near.points, near.lo
+    dist, support, cell = near.dist, near.support, near.cell_m
 
     hyps, too_deep = _hypotheses(cand, fit, params, extra_facings, L_bp, hb)
     counts = {"too_deep": too_deep}
@@ -400,7 +445,6 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
     fail = {"legs": 0, "support": 0, "deep": 0, "observed": 0, "feet": 0, "collision": 0}
     group_hits = np.zeros(len(GROUPS), dtype=np.int64)
     found = []  # per valid (hypothesis, leg pose): its evaluation
-    deep_support = None
     for leg in legs:
         up_tmpl = pose_template(body, *leg, spacing_m=fit.sample_spacing_m)
         bx = up_tmpl.sites["buttock_rear"][0]
@@ -418,13 +462,7 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
         deep = np.zeros(n_h, dtype=bool)
         if supported.any():
             si = np.flatnonzero(supported)
-            if deep_support is None:
-                # a bed's duvet lies a little above the mattress and goes on behind, a
-                # pillow on it a little above the duvet
-                deep_support = _support_map(local, lo[:2], cell, map_shape,
-                                            h + fit.seat_band_m[0] - fit.cover_m,
-                                            h + fit.seat_band_m[1] + fit.cover_m)
-                deep_parts, deep_width = _widest_inside(deep_support, cell)
+            deep_support, deep_parts, deep_width = near.deep()
             deep[si] = _support_depth(up_tmpl, R[si], t[si], deep_support, lo, cell, fit,
                                       L_bp, hb,
                                       params.d_max * L_bp) > params.d_max * L_bp + 1e-9
