@@ -12,24 +12,14 @@ from affordances import io
 from affordances.detect import (
     WITH_BACKREST,
     WITHOUT_BACKREST,
-    build_environment,
     detect_in_environment,
-    resolve_body,
 )
-from affordances.models import AffordanceParams
 
-BODY = resolve_body("adult-50")
-_CACHE = {}
+from .real_frames import detected
 
 
-def _run(real_data, dataset, frame_id):
-    key = (dataset, frame_id)
-    if key not in _CACHE:
-        ds = io.open_dataset(real_data / dataset)
-        frame = io.load_frame(ds, frame_id)
-        env = build_environment(frame.cloud, up=frame.up)
-        _CACHE[key] = (frame, env, detect_in_environment(env, AffordanceParams(), BODY))
-    return _CACHE[key]
+def _run(root, dataset, frame_id):
+    return detected(root, dataset, frame_id, detect_in_environment)
 
 
 def _seat_rows(env, det):

@@ -12,14 +12,10 @@ from affordances import io
 from affordances.detect import (
     WITH_BACKREST,
     WITHOUT_BACKREST,
-    build_environment,
     detect_fit_in_environment,
-    resolve_body,
 )
-from affordances.models import AffordanceParams
 
-BODY = resolve_body("adult-50")
-_CACHE = {}
+from .real_frames import detected
 
 
 @pytest.fixture(scope="module")
@@ -31,13 +27,7 @@ def sequences_data(real_data):
 
 
 def _run(root, dataset, frame_id):
-    key = (str(root), dataset, frame_id)
-    if key not in _CACHE:
-        ds = io.open_dataset(root / dataset)
-        frame = io.load_frame(ds, frame_id)
-        env = build_environment(frame.cloud, up=frame.up)
-        _CACHE[key] = (frame, env, detect_fit_in_environment(env, AffordanceParams(), BODY))
-    return _CACHE[key]
+    return detected(root, dataset, frame_id, detect_fit_in_environment)
 
 
 def _hits(frame, result, min_share=0.5):

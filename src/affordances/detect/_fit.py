@@ -15,6 +15,7 @@ import time
 import numpy as np
 
 from ..models import Check, FitParams, PointIndex, fit_seat, seat_candidates, sitting_kinematics
+from ._algorithm import _memo
 from ._result import (
     WITH_BACKREST,
     WITHOUT_BACKREST,
@@ -92,10 +93,8 @@ def detect_fit_in_environment(env, params, body, *, input_name=None, fit=None):
     kin = sitting_kinematics(body, params.alpha_deg, params.beta_deg,
                              ankle_tol_deg=params.ankle_tol_deg)
     pts = env.points_world
-    index = env.cache.get("fit-index")
-    if index is None:
-        index = env.cache["fit-index"] = PointIndex(
-            pts, env.cloud.valid_index if env.cloud.is_organized else None)
+    index = _memo(env, "fit-index", PointIndex, pts,
+                  env.cloud.valid_index if env.cloud.is_organized else None)
     cands = seat_candidates(env.planes, pts, (kin.min_height_m, kin.max_height_m),
                             horizontal_tol_deg=params.horizontal_tol_deg)
     facings = _backrest_facings(env, cands, params)

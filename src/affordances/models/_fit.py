@@ -592,8 +592,7 @@ def _sweep_reclines(entries, reclines, dist, body, fit, h):
                 len(group), fit.back_rows, fit.back_cols)
         contacts = gaps <= thr
         held = _held(contacts)
-        tips = (np.asarray(reclines)[None, :] > fit.upright_deg) \
-            & ~held[..., held.shape[-1] // 2:].any(axis=-1)
+        tips = _tips_over(held, reclines, fit)
         ks = np.arange(len(reclines))[None, :]
         free = ks == first[:, None]
         need = (ks > first[:, None]) & held.any(axis=-1) & ~tips
@@ -673,7 +672,6 @@ def _masked_quantiles(values, masks, qs):
     v = values[order]
     ranks = np.cumsum(masks[:, order], axis=1)              # (L, N) members up to here
     n = ranks[:, -1] if ranks.shape[1] else np.zeros(len(masks), dtype=np.int64)
-    rows = np.arange(len(masks))
     out = []
     for q in qs:
         vi = (n - 1) * float(q)
@@ -686,7 +684,7 @@ def _masked_quantiles(values, masks, qs):
         hi_v = v[np.argmax(ranks > nxt[:, None], axis=1)] if len(v) else np.zeros(len(n))
         diff = hi_v - lo_v
         val = np.where(gamma >= 0.5, hi_v - diff * (1 - gamma), lo_v + diff * gamma)
-        out.append(np.where(n > 0, val, np.nan)[rows])
+        out.append(np.where(n > 0, val, np.nan))
     return tuple(out)
 
 
@@ -997,10 +995,7 @@ def _back_option(found, reclines, fit):
     gaps = np.stack([e["gaps"] for e in found])
     held = _held(contact)                                       # (F, K, R)
     n_held = held.sum(axis=-1)
-    rec = np.asarray(reclines, dtype=np.float64)[None, :]
-    # leaning back, a trunk held only below the middle of its back tips over
-    tips = (rec > fit.upright_deg) & ~held[..., held.shape[-1] // 2:].any(axis=-1)
-    ok = free & ~tips & (n_held > 0)
+    ok = free & ~_tips_over(held, reclines, fit) & (n_held > 0)
     if not ok.any():
         return found[0], found[0]["recline_index"]
     near = ok & (n_held >= n_held[ok].max() - 2)
@@ -1009,6 +1004,13 @@ def _back_option(found, reclines, fit):
     score = np.array([found[f]["score"] for f in f_i])
     best = np.lexsort((-score, -n_held[f_i, k_i], reclines[k_i] * 1.0, -sq))[0]
     return found[f_i[best]], int(k_i[best])
+
+
+def _tips_over(held, reclines, fit):
+    """(P, K) bool of (P, K, R) held rows at K reclines: leaning back farther than
+    ``upright_deg``, a trunk held only below the middle of its back tips over."""
+    rec = np.asarray(reclines, dtype=np.float64)[None, :]
+    return (rec > fit.upright_deg) & ~held[..., held.shape[-1] // 2:].any(axis=-1)
 
 
 def _held(contact):
