@@ -56,3 +56,31 @@ def test_rigid_motion_moves_the_box_with_the_points():
 def test_too_few_points_is_an_input_error():
     with pytest.raises(InputError, match="at least 3 points"):
         pca_box(np.zeros((2, 3)))
+
+
+@pytest.mark.parametrize("n", [20, 21, 99, 100, 101, 3000])
+def test_trimmed_quantiles_are_numpys_to_the_bit(n):
+    from affordances.geometry._pca import _row_quantiles
+
+    rng = np.random.default_rng(n)
+    rows = rng.normal(size=(3, n))
+    rows[1] = np.round(rows[1], 1)  # ties
+    for qs in ((0.01, 0.99), (0.02, 0.98), (0.5, 0.25)):
+        want = np.quantile(rows, list(qs), axis=1)
+        got = _row_quantiles(rows, qs)
+        for w, g in zip(want, got, strict=True):
+            assert np.array_equal(w, g)
+
+
+def test_hull_candidates_keep_every_hull_vertex():
+    from scipy.spatial import ConvexHull
+
+    from affordances.geometry._pca import _hull_candidates
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        uv = rng.normal(size=(500, 2)) * rng.uniform(0.1, 2.0, size=2)
+        cand = _hull_candidates(uv)
+        assert len(cand) < len(uv)
+        hull = {tuple(p) for p in uv[ConvexHull(uv).vertices]}
+        assert hull <= {tuple(p) for p in cand}

@@ -80,3 +80,25 @@ def test_backrest_size_compared_with_the_back():
     chk = _check(seat, low)
     assert not chk and "too short" in chk.reason
     assert _check(seat, low, PARAMS.replace(d_min=0.2)).reasons == ()
+
+
+def test_near_seat_prune_never_drops_a_plane_within_the_gap():
+    # the cheap test ahead of the exact one must only skip planes the exact one rejects
+    from affordances.models._backrest import _horizontal_distance_to_box
+
+    rng = np.random.default_rng(11)
+    seat = _seat(rng)
+    gap, n_near = PARAMS.backrest_gap_m, 0
+    for _ in range(60):
+        x, y = rng.uniform(0.3, 1.9), rng.uniform(-0.7, 0.7)
+        facing = (-np.sign(x - 1.0) or -1.0, 0.0, 0.0)
+        back = _back(rng, x=x, facing=facing, width=rng.uniform(0.1, 0.6),
+                     bottom=rng.uniform(0.2, 0.9))
+        pts = back[1] + [0.0, y, 0.0]
+        plane = make_plane(pts, np.arange(len(pts)), viewpoint=(0, 0, 1.3))
+        z = pts[:, 2]
+        exact = (z.max() >= 0.45 + 0.1 and z.min() <= 0.45 + 0.58 and
+                 _horizontal_distance_to_box(pts[:, :2], seat[0]).min() <= gap)
+        n_near += exact
+        assert near_seat(seat[0], plane, pts, PARAMS, back_height_m=0.58) == exact
+    assert 5 < n_near < 55

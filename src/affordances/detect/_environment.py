@@ -8,7 +8,7 @@ from functools import cached_property
 
 import numpy as np
 
-from ..cloud import PointCloud
+from ..cloud import PointCloud, transform_points
 from ..errors import InputError
 from ..geometry import (
     CellParams,
@@ -156,7 +156,7 @@ def build_environment(cloud, *, up=None, floor_height=None, segmentation=None,
     t1 = time.perf_counter()
     timings["ground"] = t1 - t0
     c2w = ground.cloud2world
-    points_world = cloud.points @ c2w[:3, :3].T + c2w[:3, 3]
+    points_world = transform_points(cloud.points, c2w)
     valid_world = points_world[cloud.valid] if cloud.is_organized else points_world
     up_world = np.array([0.0, 0.0, 1.0])
     if method == "ransac":
@@ -183,7 +183,7 @@ def _build_organized(cloud, up, floor_height, params, seed, t0, merge, space):
                                        frame=cloud.frame, seed=seed)
     t1 = time.perf_counter()
     c2w = ground.cloud2world
-    points_world = pts @ c2w[:3, :3].T + c2w[:3, 3]
+    points_world = transform_points(pts, c2w)
     steps = {}
     planes = segment_organized(points_world, cloud.grid_shape, params=params,
                                up=np.array([0.0, 0.0, 1.0]), viewpoint=c2w[:3, 3],

@@ -78,21 +78,43 @@ def _hull_candidates(uv):
     if len(uv) < 64:
         return uv
     u, v = uv[:, 0], uv[:, 1]
-    picks = [np.argmin(u), np.argmin(u + v), np.argmin(v), np.argmax(u - v), np.argmax(u),
-             np.argmax(u + v), np.argmax(v), np.argmin(u - v)]
-    poly = uv[picks]  # counter-clockwise, possibly with repeats
-    keep = np.r_[True, np.any(np.diff(poly, axis=0) != 0, axis=1)]
-    poly = poly[keep]
-    if len(poly) > 1 and np.all(poly[-1] == poly[0]):
+    s, d = u + v, u - v
+    picks = [np.argmin(u), np.argmin(s), np.argmin(v), np.argmax(d), np.argmax(u),
+             np.argmax(s), np.argmax(v), np.argmin(d)]
+    # counter-clockwise, possibly with repeats; eight corners are plain Python's work
+    corners = [tuple(c) for c in uv[picks].tolist()]
+    poly = [corners[0]] + [c for prev, c in zip(corners[:-1], corners[1:], strict=True)
+                           if c != prev]
+    if len(poly) > 1 and poly[-1] == poly[0]:
         poly = poly[:-1]
     if len(poly) < 3:
         return uv
-    inside = np.ones(len(uv), dtype=bool)
+    # all edges at once: (E, N) cross products of edge and point, not a loop of E passes
+    a = np.array(poly)
+    b = np.concatenate((a[1:], a[:1]))
+    cross = (b[:, 0:1] - a[:, 0:1]) * (v[None, :] - a[:, 1:2]) - \
+        (b[:, 1:2] - a[:, 1:2]) * (u[None, :] - a[:, 0:1])
     scale = np.abs(uv).max()
-    for a, b in zip(poly, np.roll(poly, -1, axis=0), strict=True):
-        cross = (b[0] - a[0]) * (v - a[1]) - (b[1] - a[1]) * (u - a[0])
-        inside &= cross > 1e-9 * scale * scale  # strictly inside, with a margin
+    inside = np.all(cross > 1e-9 * scale * scale, axis=0)  # strictly inside, with a margin
     return uv[~inside]
+
+
+def _row_quantiles(rows, qs):
+    """``np.quantile(rows, qs, axis=1)`` (its linear method, to the bit) from one
+    partition of each row: np.quantile's own checks and copies cost more than the
+    selection for the few thousand points of a plane."""
+    n = rows.shape[1]
+    virtual = [(n - 1) * float(q) for q in qs]
+    prev = [min(max(int(np.floor(vi)), 0), n - 1) for vi in virtual]
+    nxt = [min(i + 1, n - 1) for i in prev]
+    part = np.partition(rows, sorted(set(prev + nxt)), axis=1)
+    out = []
+    for vi, i, j in zip(virtual, prev, nxt, strict=True):
+        gamma = vi - np.floor(vi)
+        a, b = part[:, i], part[:, j]
+        diff = b - a
+        out.append(b - diff * (1 - gamma) if gamma >= 0.5 else a + diff * gamma)
+    return out
 
 
 def _min_area_angle(uv):
@@ -102,12 +124,12 @@ def _min_area_angle(uv):
         hull = cand[ConvexHull(cand).vertices]
     except (QhullError, ValueError):
         return 0.0
-    edges = np.roll(hull, -1, axis=0) - hull
+    edges = np.concatenate((hull[1:], hull[:1])) - hull
     angles = np.unique(np.mod(np.arctan2(edges[:, 1], edges[:, 0]), np.pi / 2))
     c, s = np.cos(angles), np.sin(angles)
     x = hull[None, :, 0] * c[:, None] + hull[None, :, 1] * s[:, None]
     y = -hull[None, :, 0] * s[:, None] + hull[None, :, 1] * c[:, None]
-    area = np.ptp(x, axis=1) * np.ptp(y, axis=1)
+    area = (x.max(axis=1) - x.min(axis=1)) * (y.max(axis=1) - y.min(axis=1))
     return float(angles[np.argmin(area)])
 
 
@@ -167,9 +189,9 @@ def pca_box(points, *, check=True, in_plane="min-area", trim=0.01):
     ext = local.max(axis=1) - local.min(axis=1)
     if ext[1] > ext[0]:  # keep the larger in-plane extent first
         axes = np.stack([axes[:, 1], -axes[:, 0], axes[:, 2]], axis=1)
-    local = np.ascontiguousarray((centred @ axes).T)
+        local = np.stack([local[1], -local[0], local[2]])
     if trim > 0 and len(pts) >= 20:
-        lo, hi = np.quantile(local, [trim, 1.0 - trim], axis=1)
+        lo, hi = _row_quantiles(local, (trim, 1.0 - trim))
         # unbiased for evenly sampled surfaces: stretch the quantile range back
         mid, half = (lo + hi) / 2, (hi - lo) / (2 * (1.0 - 2 * trim))
         lo, hi = mid - half, mid + half

@@ -32,7 +32,7 @@ from typing import Protocol
 
 import numpy as np
 
-from ..cloud import Intrinsics
+from ..cloud import Intrinsics, transform_points
 from ..errors import InputError
 
 __all__ = ["UNKNOWN", "FREE", "OCCUPIED", "Space", "DepthSpace", "OccupancySpace",
@@ -112,7 +112,7 @@ class DepthSpace:
         """
         p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         f2c = self._frame2cam
-        pc = p @ f2c[:3, :3].T + f2c[:3, 3]
+        pc = transform_points(p, f2c)
         z = pc[:, 2]
         k = self.intrinsics
         out = np.zeros(len(p), dtype=np.uint8)
@@ -201,8 +201,7 @@ class TransformedSpace:
 
     def classify(self, points):
         p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        T = self.query2space
-        return self.space.classify(p @ T[:3, :3].T + T[:3, 3])
+        return self.space.classify(transform_points(p, self.query2space))
 
 
 def _pack(cell):

@@ -148,14 +148,17 @@ def near_seat(seat_plane, plane, plane_points_world, params, *, back_height_m):
     seated agent's back.
     """
     z_seat = seat_plane.centroid[2]
-    # cheap first: the two boxes' centres cannot be farther apart than their half
-    # diagonals and the gap
-    reach = (np.linalg.norm(seat_plane.extents_m) + np.linalg.norm(plane.extents_m)) / 2
-    if np.linalg.norm(seat_plane.box.center[:2] - plane.box.center[:2]) > \
-            reach + params.backrest_gap_m:
+    lo, hi = plane_points_world.min(axis=0), plane_points_world.max(axis=0)
+    if hi[2] < z_seat + 0.1 or lo[2] > z_seat + back_height_m:
         return False
-    z = plane_points_world[:, 2]
-    if z.max() < z_seat + 0.1 or z.min() > z_seat + back_height_m:
+    # cheap next, and without the vertical plane's PCA box (a hull and quantiles, for
+    # every wall and cupboard side of a cluttered room): the seat's rectangle lies in
+    # a disk of its half diagonal (a tenth wider, for axes tilted off the floor), so
+    # points outside that disk grown by the gap cannot be within the gap of it
+    reach = 1.1 * np.linalg.norm(seat_plane.extents_m) / 2 + params.backrest_gap_m
+    c = seat_plane.box.center[:2]
+    nearest = np.clip(c, lo[:2], hi[:2])  # the points' bounding box, nearest to c
+    if np.linalg.norm(nearest - c) > reach:
         return False
     d = _horizontal_distance_to_box(plane_points_world[:, :2], seat_plane)
     return bool(np.min(d) <= params.backrest_gap_m)
