@@ -49,6 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._array import row_norms
 from ..errors import InputError, ParameterError
 from ._gravity import _ground_along_up, _ground_from_candidates, ground_from, normalize_up
 from ._organized import (
@@ -499,7 +500,7 @@ def segment_cells(points, grid_shape, *, params=None, cell_params=None, up=None,
     m = rows * cols
     cen, nrm = cells.centroids, cells.normals
     with np.errstate(invalid="ignore"):
-        rng_c = np.linalg.norm(cen - viewpoint, axis=1)
+        rng_c = row_norms(cen - viewpoint)
         tol_c = params.tolerance_m(rng_c)
         rms_c = cells.rms_m
         usable = (cells.counts >= cp.min_fill * cp.cell_px ** 2) & (cells.edges == 0) & \
@@ -536,7 +537,7 @@ def segment_cells(points, grid_shape, *, params=None, cell_params=None, up=None,
     labels, n_lab = _drop_small(labels, n_h, n_lab, cp.min_cells)
 
     def tol_at(p):
-        return params.tolerance_m(np.linalg.norm(p - viewpoint, axis=1))
+        return params.tolerance_m(row_norms(p - viewpoint))
 
     labels, n_lab = _merge_regions(labels, (rows, cols), n_h, n_lab, cells.moments,
                                    cells.origin, tol_at, cos_max)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
+from .._array import row_norms
 from ..errors import ParameterError
 
 __all__ = ["DistanceField", "distance_field"]
@@ -71,7 +72,7 @@ class DistanceField:
         flat = np.where(inside, (ix * ny + iy) * nz + iz, 0)
         q = self.nearest_m.reshape(-1, 3)[flat].astype(np.float64)
         q[~inside] = np.nan
-        d = np.sqrt(np.sum(np.square(q - p), axis=1))
+        d = row_norms(q - p)
         d = np.where(inside, d, outside)
         return np.where(np.isnan(d), np.inf, d), q
 
@@ -131,7 +132,7 @@ def distance_field(points, lo_m, hi_m, *, voxel_m=0.03, min_count=2):
     occupied = (counts >= max(1, int(min_count))).reshape(tuple(shape))
     nearest = np.full(tuple(shape) + (3,), np.nan, dtype=np.float32)
     if occupied.any():
-        pts = p[ok]
+        pts = np.compress(ok, p, axis=0)
         mean = np.stack([np.bincount(flat, weights=pts[:, k], minlength=n_vox)
                          for k in range(3)], axis=1) / np.maximum(counts, 1)[:, None]
         idx = ndimage.distance_transform_edt(~occupied, return_distances=False,

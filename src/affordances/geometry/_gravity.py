@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._array import row_norms
 from ..errors import InputError, NoFloorError
 from ._planes import voxel_downsample
 
@@ -130,7 +131,8 @@ def _floor_along(points, up, band_m=0.03, bin_m=0.01, min_fraction=0.01, min_poi
     centre = float(np.median(sel))
     near = np.abs(h - centre) < band_m
     # a floor is a surface, not a ring of stray points: require horizontal spread
-    spread = points[near] - points[near].mean(axis=0)
+    sel = np.compress(near, points, axis=0)
+    spread = sel - sel.mean(axis=0)
     spread -= np.outer(spread @ up, up)
     if np.sqrt(np.linalg.eigvalsh(spread.T @ spread / len(spread))[-1]) < 0.15:
         return None
@@ -195,7 +197,7 @@ def ransac_plane(points, distance_m, iterations, rng, *, max_eval=4000):
         inliers = np.abs(points @ n - d) < distance_m
         if inliers.sum() < 3:
             break
-        sel = points[inliers]
+        sel = np.compress(inliers, points, axis=0)
         c = sel.mean(axis=0)
         _, _, vt = np.linalg.svd(sel - c, full_matrices=False)
         n, d = vt[2], float(vt[2] @ c)
@@ -229,7 +231,7 @@ def _refine_floor(points, normal, offset, iterations=4):
     a range-dependent band and keeps the nearer half of them.
     """
     n, off = np.asarray(normal, dtype=np.float64), float(offset)
-    rng_m = np.linalg.norm(points, axis=1)
+    rng_m = row_norms(points)
     band = 0.05
     count = 0
     for _ in range(iterations):
@@ -237,7 +239,7 @@ def _refine_floor(points, normal, offset, iterations=4):
         near = np.abs(points @ n - off) < tol
         if near.sum() < 50:
             break
-        sel, r = points[near], rng_m[near]
+        sel, r = np.compress(near, points, axis=0), rng_m[near]
         sel = sel[r <= np.median(r)] if len(sel) > 400 else sel
         c = sel.mean(axis=0)
         _, _, vt = np.linalg.svd(sel - c, full_matrices=False)
@@ -382,7 +384,8 @@ def _floor_below(points, normal, offset, max_sensor_height_m, gap_m=0.10, max_de
     below = h < -gap_m
     if below.sum() < max(200, 0.005 * len(points)):
         return None
-    found = _floor_along(points[below], normal, min_points=200, min_fraction=0.05)
+    found = _floor_along(np.compress(below, points, axis=0), normal, min_points=200,
+                         min_fraction=0.05)
     if found is None:
         return None
     height, count = found

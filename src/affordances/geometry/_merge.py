@@ -170,6 +170,6 @@ def merge_planes(planes, points_world, *, up=(0.0, 0.0, 1.0), viewpoint=(0.0, 0.
             out.append(planes[members[0]])
             continue
         index = np.sort(np.concatenate([planes[m].index for m in members]))
-        out.append(make_plane(points_world[index], index, up=up, viewpoint=viewpoint))
+        out.append(make_plane(points_world.take(index, axis=0), index, up=up, viewpoint=viewpoint))
     out.sort(key=lambda p: -p.n_points)
     return out

@@ -40,6 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .._array import row_norms
 from ..cloud import check_points
 from ..errors import InputError, ParameterError
 from ._gravity import (
@@ -487,12 +488,12 @@ def segment_organized(points, grid_shape, *, params=None, grid=None, up=None,
     points, h, w = _check_grid(points, grid_shape)
     viewpoint = np.asarray(viewpoint, dtype=np.float64)
     sample_rows, pixel_sample, _ = _sample_maps(h, w, grid.sample_px)
-    sp = points[sample_rows]
+    sp = points.take(sample_rows, axis=0)
     valid = ~np.isnan(sp).any(axis=1)
     if valid.sum() < params.k_neighbours:
         return []
-    pv = sp[valid]
-    level = voxel_levels(np.linalg.norm(pv - viewpoint, axis=1), params)
+    pv = np.compress(valid, sp, axis=0)
+    level = voxel_levels(row_norms(pv - viewpoint), params)
     vox, vos = voxel_downsample(pv, params.voxel_size_m, level)
     m = len(vox)
     if m < params.k_neighbours:
@@ -507,7 +508,7 @@ def segment_organized(points, grid_shape, *, params=None, grid=None, up=None,
     t1 = time.perf_counter()
     timings["normals"] = t1 - t0
     area = vox_size ** 2
-    range_vox = np.linalg.norm(vox - viewpoint, axis=1)
+    range_vox = row_norms(vox - viewpoint)
     tol_vox = params.tolerance_m(range_vox)
     labels = np.full(m, -1)
     n_horizontal = 0
@@ -549,12 +550,12 @@ def segment_organized(points, grid_shape, *, params=None, grid=None, up=None,
         if len(sel) < 3:
             continue
         # the pixels on the plane: segment_planes' point tolerance (NaN pixels fail)
-        pts = points[sel]
+        pts = points.take(sel, axis=0)
         limit = 1.5 * tol_vox[pix_vox[sel]]
         if is_horizontal[k]:
             limit += params.max_rms_horizontal_m
         on = np.abs(pts @ plane_normals[k] - offsets[k]) < limit
-        sel, pts = sel[on], pts[on]
+        sel, pts = sel[on], np.compress(on, pts, axis=0)
         if len(sel) < 3:
             continue
         plane = _plane(pts, sel, up, viewpoint, grid.max_box_points)

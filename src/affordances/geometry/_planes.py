@@ -27,6 +27,7 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse.csgraph import connected_components
 
+from .._array import row_norms
 from ..errors import InputError, ParameterError
 from ._normals import knn_normals
 from ._pca import pca_box
@@ -277,10 +278,12 @@ def _grow(points, normals, variation, neighbours, tol_m, params, member, area, l
     flat = member & (variation < (params.max_variation if limit is None else limit))
     rows, cols = _edges(neighbours, flat)
     cos_max = np.cos(np.radians(params.max_angle_deg))
-    dots = np.abs(np.einsum("ij,ij->i", normals[rows], normals[cols]))
-    diff = points[cols] - points[rows]
-    off_i = np.abs(np.einsum("ij,ij->i", diff, normals[rows]))
-    off_j = np.abs(np.einsum("ij,ij->i", diff, normals[cols]))
+    # take, not fancy indexing: three times faster for rows of an (N, 3) array
+    n_i, n_j = normals.take(rows, axis=0), normals.take(cols, axis=0)
+    dots = np.abs(np.einsum("ij,ij->i", n_i, n_j))
+    diff = points.take(cols, axis=0) - points.take(rows, axis=0)
+    off_i = np.abs(np.einsum("ij,ij->i", diff, n_i))
+    off_j = np.abs(np.einsum("ij,ij->i", diff, n_j))
     tol = np.minimum(tol_m[rows], tol_m[cols])
     keep = (dots > cos_max) & (off_i < tol) & (off_j < tol)
     return _components(len(points), rows[keep], cols[keep], flat, area, params.min_area_m2)
@@ -290,9 +293,9 @@ def _grow_horizontal(points, normals, neighbours, tol_m, params, up, area):
     """Horizontal segments: up-facing voxels joined by height continuity."""
     facing = np.abs(normals @ up) >= np.cos(np.radians(params.horizontal_angle_deg))
     rows, cols = _edges(neighbours, facing)
-    diff = points[cols] - points[rows]
+    diff = points.take(cols, axis=0) - points.take(rows, axis=0)
     dz = diff @ up
-    dxy = np.linalg.norm(diff - np.outer(dz, up), axis=1)
+    dxy = row_norms(diff - np.outer(dz, up))
     tol = np.minimum(tol_m[rows], tol_m[cols]) + params.max_slope * dxy
     keep = np.abs(dz) < tol
     return _components(len(points), rows[keep], cols[keep], facing, area, params.min_area_m2)
@@ -377,7 +380,7 @@ def segment_planes(points, *, params=None, up=None, viewpoint=(0.0, 0.0, 0.0), i
     if len(points) < params.k_neighbours:
         return []
     viewpoint = np.asarray(viewpoint, dtype=np.float64)
-    range_pts = np.linalg.norm(points - viewpoint, axis=1)
+    range_pts = row_norms(points - viewpoint)
     level = voxel_levels(range_pts, params)
     vox, voxel_of_point = voxel_downsample(points, params.voxel_size_m, level)
     if len(vox) < params.k_neighbours:
@@ -390,7 +393,7 @@ def segment_planes(points, *, params=None, up=None, viewpoint=(0.0, 0.0, 0.0), i
         per_point_bound_m=bound)
     variation = np.nan_to_num(variation, nan=1.0)
     area = vox_size**2
-    range_vox = np.linalg.norm(vox - viewpoint, axis=1)
+    range_vox = row_norms(vox - viewpoint)
     tol_vox = params.tolerance_m(range_vox)
     labels = np.full(len(vox), -1)
     horizontal = np.zeros(0, dtype=np.int64)
@@ -428,7 +431,7 @@ def segment_planes(points, *, params=None, up=None, viewpoint=(0.0, 0.0, 0.0), i
         rows = order[starts[lab]:ends[lab]]
         if len(rows) < 3:
             continue
-        sel = points[rows]
+        sel = points.take(rows, axis=0)
         dist = np.abs((sel - centres[lab]) @ plane_normals[lab])
         limit = 1.5 * tol_pts[rows]
         if is_horizontal[lab]:
@@ -436,7 +439,7 @@ def segment_planes(points, *, params=None, up=None, viewpoint=(0.0, 0.0, 0.0), i
         rows = rows[dist < limit]
         if len(rows) < 3:
             continue
-        plane = make_plane(points[rows], index[rows], up=up, viewpoint=viewpoint)
+        plane = make_plane(points.take(rows, axis=0), index[rows], up=up, viewpoint=viewpoint)
         scale = max(1.0, float(np.median(range_pts[rows])) ** 2)
         rms_max = params.max_rms_horizontal_m if is_horizontal[lab] else params.max_rms_m
         if plane.rms_m > rms_max * scale:

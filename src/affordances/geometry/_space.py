@@ -32,6 +32,7 @@ from typing import Protocol
 
 import numpy as np
 
+from .._array import row_norms
 from ..cloud import Intrinsics, transform_points
 from ..errors import InputError
 
@@ -284,7 +285,7 @@ def virtual_depth_space(points, *, max_hidden=0.1, max_half_angle_deg=70.0):
     DepthSpace or None
     """
     p = np.asarray(points, dtype=np.float64)
-    r = np.linalg.norm(p, axis=1)
+    r = row_norms(p)
     keep = r > 0.1
     p, r = p[keep], r[keep]
     if len(p) < 1000:

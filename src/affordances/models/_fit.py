@@ -321,7 +321,7 @@ class _Neighbourhood:
         lo = np.r_[cxy.min(axis=0) - reach, fit.floor_band_m]
         hi = np.r_[cxy.max(axis=0) + reach, h + d.sitting_height_m + 0.2]
         rows = index.crop(lo, hi)
-        local = points_world[rows]
+        local = points_world.take(rows, axis=0)
         dist = distance_field(local, lo, hi, voxel_m=fit.voxel_m,
                               min_count=fit.min_voxel_points)
         cell = fit.support_cell_m / 2
