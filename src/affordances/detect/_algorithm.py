@@ -157,8 +157,9 @@ def detect_in_environment(env: Environment, params, body, *, input_name=None):
         for vid in vertical:
             v = env.planes[vid]
             v_pts = plane_pts(vid)
+            bounds = _memo(env, ("bounds", vid), lambda p=v_pts: (p.min(axis=0), p.max(axis=0)))
             if not _memo(env, ("near", sid, vid, back_h, params.backrest_gap_m), near_seat,
-                         seat, v, v_pts, params, back_height_m=back_h):
+                         seat, v, v_pts, params, back_height_m=back_h, bounds=bounds):
                 continue
             geom = _memo(env, ("backrest", sid, vid), backrest_geometry, seat, seat_pts, v,
                          v_pts)

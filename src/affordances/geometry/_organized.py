@@ -398,9 +398,14 @@ def _neighbour_normals(vox, neighbours):
     counts = present.sum(axis=1).astype(np.float64)
     n = np.maximum(counts, 1.0)
     # centred on the voxel itself: small numbers, no cancellation
-    rel = vox[np.minimum(neighbours, m - 1)] - vox[:, None, :]
-    rel[~present] = 0.0
-    cols = [np.ascontiguousarray(rel[..., d]) for d in range(3)]
+    # one coordinate at a time: no (M, K, 3) array to gather, mask and split
+    idx, absent = np.minimum(neighbours, m - 1), ~present
+    cols = []
+    for d in range(3):
+        v = np.ascontiguousarray(vox[:, d])
+        c = v.take(idx) - v[:, None]
+        c[absent] = 0.0
+        cols.append(c)
     mean = [c.sum(axis=1) / n for c in cols]
     cov6 = np.stack([(cols[i] * cols[j]).sum(axis=1) / n - mean[i] * mean[j]
                      for i, j in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))], axis=1)

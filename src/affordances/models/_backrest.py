@@ -140,15 +140,18 @@ def _horizontal_distance_to_box(points_xy, plane):
     return np.hypot(np.maximum(u, 0), np.maximum(v, 0))
 
 
-def near_seat(seat_plane, plane, plane_points_world, params, *, back_height_m):
+def near_seat(seat_plane, plane, plane_points_world, params, *, back_height_m, bounds=None):
     """Is a vertical plane "close to" a seat (Algorithm 1, line 9)?
 
     Close means: some of its points lie within ``backrest_gap_m`` of the seat's box
     in the floor plane, and it rises above the seat but starts below the top of the
-    seated agent's back.
+    seated agent's back. ``bounds`` is the (lo, hi) corners of the points' bounding
+    box, where already known (one plane is tested against every seat).
     """
     z_seat = seat_plane.centroid[2]
-    lo, hi = plane_points_world.min(axis=0), plane_points_world.max(axis=0)
+    if bounds is None:
+        bounds = plane_points_world.min(axis=0), plane_points_world.max(axis=0)
+    lo, hi = bounds
     if hi[2] < z_seat + 0.1 or lo[2] > z_seat + back_height_m:
         return False
     # cheap next, and without the vertical plane's PCA box (a hull and quantiles, for
