@@ -18,7 +18,6 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from .._array import row_norms
 from ..errors import ParameterError
 
 __all__ = ["DistanceField", "distance_field"]
@@ -66,13 +65,18 @@ class DistanceField:
         nothing is occupied)."""
         p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         nx, ny, nz = self.shape
-        f = (p - self.origin_m) * (1.0 / self.voxel_m)
-        ix, iy, iz = (np.floor(f[:, k]).astype(np.int64) for k in range(3))
+        # one column at a time, and take rather than fancy indexing: the same numbers,
+        # without the slow passes over (N, 3) rows (this runs for every pose tried)
+        inv = 1.0 / self.voxel_m
+        cols = [np.ascontiguousarray(p[:, k]) for k in range(3)]
+        ix, iy, iz = (np.floor((cols[k] - self.origin_m[k]) * inv).astype(np.int64)
+                      for k in range(3))
         inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny) & (iz >= 0) & (iz < nz)
         flat = np.where(inside, (ix * ny + iy) * nz + iz, 0)
-        q = self.nearest_m.reshape(-1, 3)[flat].astype(np.float64)
+        q = self.nearest_m.reshape(-1, 3).take(flat, axis=0).astype(np.float64)
         q[~inside] = np.nan
-        d = row_norms(q - p)
+        sq = [np.square(q[:, k] - cols[k]) for k in range(3)]
+        d = np.sqrt((sq[0] + sq[1]) + sq[2])
         d = np.where(inside, d, outside)
         return np.where(np.isnan(d), np.inf, d), q
 
@@ -138,7 +142,7 @@ def distance_field(points, lo_m, hi_m, *, voxel_m=0.03, min_count=2):
         idx = ndimage.distance_transform_edt(~occupied, return_distances=False,
                                              return_indices=True)
         owner = np.ravel_multi_index(tuple(idx.reshape(3, -1)), tuple(shape))
-        nearest = mean[owner].astype(np.float32).reshape(tuple(shape) + (3,))
+        nearest = mean.take(owner, axis=0).astype(np.float32).reshape(tuple(shape) + (3,))
     occupied.setflags(write=False)
     nearest.setflags(write=False)
     return DistanceField(lo, float(voxel_m), occupied, nearest)

@@ -830,7 +830,8 @@ def _collisions(tmpl, R, t, dist, fit, groups=COLLISION_GROUPS, seat_h=None, exa
         # pillow, a table top) can pass between voxel means; near ones get the true distance
         close = legs[None, :] & (dd < (rad + dist.voxel_m)[None, :])
         if close.any():
-            dd[close] = np.minimum(dd[close], exact.query(W[close], workers=1)[0])
+            near_w = np.compress(close.ravel(), W.reshape(-1, 3), axis=0)
+            dd[close] = np.minimum(dd[close], exact.query(near_w, workers=1)[0])
         # however noisy the surface, one the leg's axis passes through collides: some
         # sample lies within half the sample spacing of it
         core = np.where(legs, np.maximum(rad - tol, fit.sample_spacing_m / 2 + 1e-3), rad - tol)
