@@ -130,12 +130,16 @@ class DepthSpace:
         D = self._padded
         margin = surface_margin_m(zf)
         occupied = np.zeros(len(idx), dtype=bool)
+        # flat offsets into the padded image: one 1-D take per window pixel
+        cols_d = D.shape[1]
+        base = (v + w) * cols_d + (u + w)
+        flat = D.ravel()
         with np.errstate(invalid="ignore"):
             for dv in range(-w, w + 1):
                 for du in range(-w, w + 1):
-                    d = D[v + w + dv, u + w + du]
+                    d = flat.take(base + (dv * cols_d + du))
                     occupied |= np.abs(d - zf) <= margin
-            centre = D[v + w, u + w]
+            centre = flat.take(base)
             free = ~occupied & (centre > zf + margin)
         out[idx[occupied]] = OCCUPIED
         out[idx[free]] = FREE

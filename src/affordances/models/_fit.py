@@ -208,14 +208,16 @@ def _support_map(points_xyz, lo_xy, cell_m, shape, z_lo, z_hi, above_m=0.12):
     points of an upright surface (a cabinet's front, a backrest's foot) run on upwards
     and do not hold a body up.
     """
+    x, y, z = (np.ascontiguousarray(points_xyz[:, k]) for k in range(3))
+
     def cells(z_a, z_b):
-        z = points_xyz[:, 2]
-        sel = points_xyz[(z >= z_a) & (z <= z_b)]
+        sel = (z >= z_a) & (z <= z_b)
         grid = np.zeros(shape, dtype=bool)
-        if len(sel):
-            ij = np.floor((sel[:, :2] - lo_xy) / cell_m).astype(np.int64)
-            ok = np.all((ij >= 0) & (ij < np.asarray(shape)), axis=1)
-            grid[ij[ok, 0], ij[ok, 1]] = True
+        if sel.any():
+            i = np.floor((np.compress(sel, x) - lo_xy[0]) / cell_m).astype(np.int64)
+            j = np.floor((np.compress(sel, y) - lo_xy[1]) / cell_m).astype(np.int64)
+            ok = (i >= 0) & (i < shape[0]) & (j >= 0) & (j < shape[1])
+            grid[i[ok], j[ok]] = True
         return grid
 
     grid = cells(z_lo, z_hi) & ~cells(z_hi + 1e-6, z_hi + above_m)
@@ -245,7 +247,7 @@ def _lookup2d(grid, lo_xy, cell_m, xy):
     i = np.floor((xy[..., 0] - lo_xy[0]) * (1.0 / cell_m)).astype(np.int64)
     j = np.floor((xy[..., 1] - lo_xy[1]) * (1.0 / cell_m)).astype(np.int64)
     ok = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
-    return np.where(ok, grid.ravel()[np.where(ok, i * ny + j, 0)], np.zeros((), grid.dtype))
+    return np.where(ok, grid.ravel().take(np.where(ok, i * ny + j, 0)), np.zeros((), grid.dtype))
 
 
 class PointIndex:
