@@ -295,7 +295,9 @@ def _grow_horizontal(points, normals, neighbours, tol_m, params, up, area):
     rows, cols = _edges(neighbours, facing)
     diff = points.take(cols, axis=0) - points.take(rows, axis=0)
     dz = diff @ up
-    dxy = row_norms(diff - np.outer(dz, up))
+    # the horizontal part a column at a time: row_norms(diff - np.outer(dz, up)) exactly
+    sq = [np.square(diff[:, k] - dz * up[k]) for k in range(3)]
+    dxy = np.sqrt((sq[0] + sq[1]) + sq[2])
     tol = np.minimum(tol_m[rows], tol_m[cols]) + params.max_slope * dxy
     keep = np.abs(dz) < tol
     return _components(len(points), rows[keep], cols[keep], facing, area, params.min_area_m2)
