@@ -106,7 +106,7 @@ def ground_from(up, floor_height_m, *, forward=(0.0, 0.0, 1.0), up_source="given
 def _floor_along(points, up, band_m=0.03, bin_m=0.01, min_fraction=0.01, min_points=200):
     """Lowest dense layer of points along ``up``: (height, n_points) or None."""
     h = points @ up
-    lo, hi = np.percentile(h, 0.1), np.percentile(h, 99.9)
+    lo, hi = np.percentile(h, [0.1, 99.9])  # one partition for both
     edges = np.arange(lo - 5 * bin_m, hi + 6 * bin_m, bin_m)
     counts, edges = np.histogram(h, bins=edges)
     width = int(round(band_m / bin_m))
@@ -282,7 +282,7 @@ def _refine_given_up(points, up, height, max_deg, seed, band_m=0.15, distance_m=
     Returns (up, floor_height, n_floor_points, tilt_deg) or None.
     """
     h = points @ up - height
-    band = points[(h > -band_m) & (h < band_m)]
+    band = np.compress((h > -band_m) & (h < band_m), points, axis=0)
     if len(band) < 500:
         return None
     sample = band if len(band) <= 60000 else band[:: len(band) // 60000 + 1]
@@ -291,7 +291,7 @@ def _refine_given_up(points, up, height, max_deg, seed, band_m=0.15, distance_m=
     if np.dot(n, up) < 0:
         n = -n
     tilt = float(np.degrees(np.arccos(min(1.0, float(np.dot(n, up))))))
-    sel = sample[inliers]
+    sel = np.compress(inliers, sample, axis=0)
     if tilt > max_deg or len(sel) < 0.5 * len(sample):
         return None
     flat = sel - sel.mean(axis=0)
