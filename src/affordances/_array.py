@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["row_norms"]
+__all__ = ["quantiles", "row_norms"]
 
 
 def row_norms(x):
@@ -21,3 +21,37 @@ def row_norms(x):
     c = np.ascontiguousarray(np.asarray(x, dtype=np.float64).T)
     c *= c
     return np.sqrt((c[0] + c[1]) + c[2])
+
+
+def quantiles(values, qs):
+    """``np.quantile(values, qs, axis=-1)`` (its linear method), to the bit, from one
+    partition: np.quantile's own checks and copies cost more than the selection for
+    the few thousand values of a plane or a strip of a seat.
+
+    Parameters
+    ----------
+    values : (..., N) float64, N >= 1
+    qs : sequence of float in [0, 1]
+
+    Returns
+    -------
+    list of (...) float64, one per q
+
+    Examples
+    --------
+    >>> [float(v) for v in quantiles(np.arange(11.0), (0.1, 0.5))]
+    [1.0, 5.0]
+    """
+    values = np.asarray(values, dtype=np.float64)
+    n = values.shape[-1]
+    virtual = [(n - 1) * float(q) for q in qs]
+    prev = [min(max(int(np.floor(vi)), 0), n - 1) for vi in virtual]
+    nxt = [min(i + 1, n - 1) for i in prev]
+    part = np.partition(values, sorted(set(prev + nxt)), axis=-1)
+    out = []
+    for vi, i, j in zip(virtual, prev, nxt, strict=True):
+        gamma = vi - np.floor(vi)
+        a, b = part[..., i][()], part[..., j][()]  # scalars for 1-D values
+        diff = b - a
+        out.append(b - diff * (1 - gamma) if gamma >= 0.5 else a + diff * gamma)
+    return out

@@ -60,14 +60,14 @@ def test_too_few_points_is_an_input_error():
 
 @pytest.mark.parametrize("n", [20, 21, 99, 100, 101, 3000])
 def test_trimmed_quantiles_are_numpys_to_the_bit(n):
-    from affordances.geometry._pca import _row_quantiles
+    from affordances._array import quantiles
 
     rng = np.random.default_rng(n)
     rows = rng.normal(size=(3, n))
     rows[1] = np.round(rows[1], 1)  # ties
     for qs in ((0.01, 0.99), (0.02, 0.98), (0.5, 0.25)):
         want = np.quantile(rows, list(qs), axis=1)
-        got = _row_quantiles(rows, qs)
+        got = quantiles(rows, qs)
         for w, g in zip(want, got, strict=True):
             assert np.array_equal(w, g)
 

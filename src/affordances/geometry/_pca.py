@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
+from .._array import quantiles
 from ..cloud import check_points
 from ..errors import InputError
 
@@ -97,24 +98,6 @@ def _hull_candidates(uv):
     scale = np.abs(uv).max()
     inside = np.all(cross > 1e-9 * scale * scale, axis=0)  # strictly inside, with a margin
     return uv[~inside]
-
-
-def _row_quantiles(rows, qs):
-    """``np.quantile(rows, qs, axis=1)`` (its linear method, to the bit) from one
-    partition of each row: np.quantile's own checks and copies cost more than the
-    selection for the few thousand points of a plane."""
-    n = rows.shape[1]
-    virtual = [(n - 1) * float(q) for q in qs]
-    prev = [min(max(int(np.floor(vi)), 0), n - 1) for vi in virtual]
-    nxt = [min(i + 1, n - 1) for i in prev]
-    part = np.partition(rows, sorted(set(prev + nxt)), axis=1)
-    out = []
-    for vi, i, j in zip(virtual, prev, nxt, strict=True):
-        gamma = vi - np.floor(vi)
-        a, b = part[:, i], part[:, j]
-        diff = b - a
-        out.append(b - diff * (1 - gamma) if gamma >= 0.5 else a + diff * gamma)
-    return out
 
 
 def _min_area_angle(uv):
@@ -191,7 +174,7 @@ def pca_box(points, *, check=True, in_plane="min-area", trim=0.01):
         axes = np.stack([axes[:, 1], -axes[:, 0], axes[:, 2]], axis=1)
         local = np.stack([local[1], -local[0], local[2]])
     if trim > 0 and len(pts) >= 20:
-        lo, hi = _row_quantiles(local, (trim, 1.0 - trim))
+        lo, hi = quantiles(local, (trim, 1.0 - trim))
         # unbiased for evenly sampled surfaces: stretch the quantile range back
         mid, half = (lo + hi) / 2, (hi - lo) / (2 * (1.0 - 2 * trim))
         lo, hi = mid - half, mid + half

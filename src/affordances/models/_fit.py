@@ -37,6 +37,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
+from .._array import quantiles
 from ..agent import GROUPS
 from ..geometry import FREE, UNKNOWN, distance_field
 from ._check import Check
@@ -639,7 +640,7 @@ def _hypotheses(cand, fit, params, extra_facings, L_bp, hb):
     for ang in angles:
         f = np.array([np.cos(ang), np.sin(ang)])
         a, b = sub @ f, sub @ np.array([-f[1], f[0]])
-        b0, b1 = np.quantile(b, [0.02, 0.98])
+        b0, b1 = quantiles(b, (0.02, 0.98))
         width = float(b1 - b0)
         if not params.multi_seat and width > params.d_max * hb:
             continue
@@ -668,26 +669,15 @@ def _hypotheses(cand, fit, params, extra_facings, L_bp, hb):
 
 def _masked_quantiles(values, masks, qs):
     """``np.quantile(values[m], q)`` (its default, linear method) for every row ``m`` of
-    ``masks`` (L, N) and every q, in one pass: a tuple of (L,) arrays (NaN for an empty
-    row)."""
-    order = np.argsort(values, kind="stable")
-    v = values[order]
-    ranks = np.cumsum(masks[:, order], axis=1)              # (L, N) members up to here
-    n = ranks[:, -1] if ranks.shape[1] else np.zeros(len(masks), dtype=np.int64)
-    out = []
-    for q in qs:
-        vi = (n - 1) * float(q)
-        prev = np.floor(vi)
-        gamma = vi - prev
-        prev = np.clip(prev.astype(np.int64), 0, np.maximum(n - 1, 0))
-        nxt = np.minimum(prev + 1, np.maximum(n - 1, 0))
-        # the k-th member (0-based) is where the running count first exceeds k
-        lo_v = v[np.argmax(ranks > prev[:, None], axis=1)] if len(v) else np.zeros(len(n))
-        hi_v = v[np.argmax(ranks > nxt[:, None], axis=1)] if len(v) else np.zeros(len(n))
-        diff = hi_v - lo_v
-        val = np.where(gamma >= 0.5, hi_v - diff * (1 - gamma), lo_v + diff * gamma)
-        out.append(np.where(n > 0, val, np.nan))
-    return tuple(out)
+    ``masks`` (L, N) and every q, to the bit: a tuple of (L,) arrays (NaN for an empty
+    row). One partition per row: a few strips of a few thousand values each."""
+    out = tuple(np.full(len(masks), np.nan) for _ in qs)
+    for k, m in enumerate(masks):
+        v = np.compress(m, values)
+        if len(v):
+            for o, val in zip(out, quantiles(v, qs), strict=True):
+                o[k] = val
+    return out
 
 
 def _seat_support(tmpl, R, t, support, lo, cell, space, fit, L_bp, hb):
