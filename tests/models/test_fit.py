@@ -312,7 +312,11 @@ def test_a_sweep_over_parameters_reuses_the_seats_neighbourhood_and_decides_the_
     env, first, _ = _fit([(chair, (0.0, 0.0, 0.0))], eye=(2.0, 0.3, 1.3), walls=(wall,))
     kept = [k for k in env.cache if isinstance(k, tuple) and k[0] == "fit-neighbourhood"]
     assert len(kept) >= 1 and "fit-index" in env.cache
-    for other in (AffordanceParams(gamma_deg=10.0, d_min=0.6),
+    # and each placement's legs stage, per leg pose: the first set below shares alpha and
+    # beta with the default, so it looks its placements up
+    legs = [k for k in env.cache if isinstance(k, tuple) and k[0] == "fit-legs"]
+    assert legs and all(len(env.cache[k]) > 1 for k in legs)
+    for other in (AffordanceParams(gamma_deg=10.0, d_min=0.6, d_max=1.2),
                   AffordanceParams(alpha_deg=20.0, beta_deg=20.0, d_max=1.2)):
         again = detect_fit_in_environment(env, other, BODY).to_dict()
         fresh_env = build_environment(env.cloud, up=env.ground.up)

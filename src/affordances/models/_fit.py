@@ -452,11 +452,10 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
         up_tmpl = pose_template(body, *leg, spacing_m=fit.sample_spacing_m)
         bx = up_tmpl.sites["buttock_rear"][0]
         t = (XB - bx)[:, None] * fwd + Y0[:, None] * left + (h - up_tmpl.seat_z_m) * UP
-        low, low_groups = _collisions(up_tmpl, R, t, dist, fit, LOWER_GROUPS, seat_h=h,
-                                      exact=exact)
+        memo = None if cache is None else cache.setdefault(("fit-legs", key, leg, legs_top), {})
+        low, low_groups, frac, observed, rear_frac, extent, feet_free = _legs_stage(
+            memo, hyps, up_tmpl, R, t, dist, fit, h, exact, support, lo, cell, space, L_bp, hb)
         n_low = low.sum(axis=1)
-        frac, observed, rear_frac, extent = _seat_support(up_tmpl, R, t, support, lo, cell,
-                                                          space, fit, L_bp, hb)
         # the paper's D_min: the seat carries at least D_min of the observed footprint and
         # reaches D_min of the thigh length under both thighs, with both buttocks on it
         supported = (frac >= params.d_min) & (rear_frac >= fit.min_buttock_support) \
@@ -477,7 +476,6 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
             deep[si] |= deep_width[part] > params.d_max * L_bp + 1e-9
         supported &= ~deep
         seen = observed >= fit.min_observed
-        feet_free = _feet_free(up_tmpl, R, t, space)
         base = (n_low <= fit.max_colliding_samples) & supported & seen & ~feet_free
         # the upper body may lean back (up to gamma) to stay out of a backrest's way: here
         # only the least recline that is free counts (the backs of the placements at the
@@ -490,14 +488,15 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
             if not len(todo):
                 break
             tmpl = pose_template(body, *leg, rec, spacing_m=fit.sample_spacing_m)
-            up, up_groups = _collisions(tmpl, R[todo], t[todo], dist, fit, UPPER_GROUPS,
-                                        seat_h=h)
-            n_up = up.sum(axis=1)
+            n_up, up_any = _upper_stage(None if memo is None else
+                                        memo.setdefault(("upper", float(rec)), {}),
+                                        [hyps[i][:3] for i in todo], tmpl, R[todo], t[todo],
+                                        dist, fit, h)
             ok = n_low[todo] + n_up <= fit.max_colliding_samples
             upper_free[todo, k] = ok
             better = n_up < n_up_best[todo]
             n_up_best[todo[better]] = n_up[better]
-            up_hits[todo[better]] = _group_any(up[better], up_groups)
+            up_hits[todo[better]] = up_any[better]
             todo = todo[~ok]
         free_any = upper_free.any(axis=1)
         valid = base & free_any
@@ -561,6 +560,52 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
                            e["R"][:, 0].copy(), e["support"], e["observed"], e["unknown"],
                            e["places"], width, depth, back, counts))
     return out
+
+
+def _legs_stage(memo, hyps, tmpl, R, t, dist, fit, h, exact, support, lo, cell, space, L_bp,
+                hb):
+    """Per placement, what no parameter decides: the legs' collisions (H, S), their
+    groups (S,), the seat support (four (H,) arrays of :func:`_seat_support`) and whether
+    the feet stand over seen-free floor (H,).
+
+    Each placement's rows depend on it alone, so with ``memo`` (a dict kept for one seat
+    and leg pose) a placement already evaluated under another parameter set is looked
+    up, not evaluated again: a sweep's sets that share alpha and beta share them.
+    """
+    keys = [hy[:3] for hy in hyps]
+    miss = np.arange(len(hyps)) if memo is None else \
+        np.array([i for i, k in enumerate(keys) if k not in memo], dtype=np.int64)
+    if len(miss):
+        Rm, tm = R[miss], t[miss]
+        low, grp = _collisions(tmpl, Rm, tm, dist, fit, LOWER_GROUPS, seat_h=h, exact=exact)
+        sup = _seat_support(tmpl, Rm, tm, support, lo, cell, space, fit, L_bp, hb)
+        feet = _feet_free(tmpl, Rm, tm, space)
+        if memo is None:
+            return (low, grp, *sup, feet)
+        memo["groups"] = grp
+        for j, i in enumerate(miss):
+            memo[keys[i]] = (low[j], *(a[j] for a in sup), feet[j])
+    rows = [memo[k] for k in keys]
+    cols = [np.array([r[c] for r in rows]) for c in range(1, 6)]
+    return (np.stack([r[0] for r in rows]), memo["groups"], *cols)
+
+
+def _upper_stage(memo, keys, tmpl, R, t, dist, fit, h):
+    """The upper body's colliding samples (H,) and the groups they hit (H, len(GROUPS))
+    at one recline, per placement; looked up in ``memo`` (one seat, leg pose and
+    recline) where another parameter set already evaluated the placement."""
+    miss = np.arange(len(keys)) if memo is None else \
+        np.array([i for i, k in enumerate(keys) if k not in memo], dtype=np.int64)
+    if len(miss):
+        up, groups = _collisions(tmpl, R[miss], t[miss], dist, fit, UPPER_GROUPS, seat_h=h)
+        n_up, up_any = up.sum(axis=1), _group_any(up, groups)
+        if memo is None:
+            return n_up, up_any
+        for j, i in enumerate(miss):
+            memo[keys[i]] = (n_up[j], up_any[j])
+    rows = [memo[k] for k in keys]
+    return (np.array([r[0] for r in rows], dtype=np.int64),
+            np.array([r[1] for r in rows], dtype=bool).reshape(len(keys), len(GROUPS)))
 
 
 def _sweep_reclines(entries, reclines, dist, body, fit, h):
