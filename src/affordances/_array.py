@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["quantiles", "row_norms"]
+__all__ = ["norm3", "quantiles", "row_norms"]
 
 
 def row_norms(x):
@@ -19,8 +19,19 @@ def row_norms(x):
     [5.0, nan]
     """
     c = np.ascontiguousarray(np.asarray(x, dtype=np.float64).T)
-    c *= c
-    return np.sqrt((c[0] + c[1]) + c[2])
+    return norm3(c[0], c[1], c[2])
+
+
+def norm3(x, y, z):
+    """Lengths of vectors given as three coordinate arrays: :func:`row_norms` of their
+    columns, for callers that already hold the columns (no (N, 3) array to build).
+
+    Examples
+    --------
+    >>> norm3(np.array([3.0]), np.array([4.0]), np.array([0.0])).tolist()
+    [5.0]
+    """
+    return np.sqrt((x * x + y * y) + z * z)
 
 
 def quantiles(values, qs):

@@ -43,7 +43,9 @@ def transform_points(points, a2b):
     -----
     Broadcasting a (3,) translation over (N, 3) rows runs numpy's inner loop three
     elements at a time; adding it one column at a time does not (a VGA cloud: 7 ms
-    against 2 ms).
+    against 2 ms). :func:`affordances.geometry.move_points` is its compiled twin, for
+    paths that have loaded numba already (the cell grid); this one keeps numba's
+    second of import off the default path.
 
     Examples
     --------

@@ -207,6 +207,9 @@ def _kernels():
 def move_points(points, a2b):
     """(N, 3) points moved by a rigid (4, 4) ``a2b`` (NaN rows stay NaN), compiled.
 
+    The numba twin of :func:`affordances.cloud.transform_points`, for the cell grid,
+    which loads numba anyway.
+
     Examples
     --------
     >>> a2b = np.eye(4)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
+from .._array import norm3
 from ..errors import ParameterError
 
 __all__ = ["DistanceField", "distance_field"]
@@ -75,8 +76,7 @@ class DistanceField:
         flat = np.where(inside, (ix * ny + iy) * nz + iz, 0)
         q = self.nearest_m.reshape(-1, 3).take(flat, axis=0).astype(np.float64)
         q[~inside] = np.nan
-        sq = [np.square(q[:, k] - cols[k]) for k in range(3)]
-        d = np.sqrt((sq[0] + sq[1]) + sq[2])
+        d = norm3(*(q[:, k] - cols[k] for k in range(3)))
         d = np.where(inside, d, outside)
         return np.where(np.isnan(d), np.inf, d), q
 

@@ -27,7 +27,7 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse.csgraph import connected_components
 
-from .._array import row_norms
+from .._array import norm3, row_norms
 from ..errors import InputError, ParameterError
 from ._normals import knn_normals
 from ._pca import pca_box
@@ -296,8 +296,7 @@ def _grow_horizontal(points, normals, neighbours, tol_m, params, up, area):
     diff = points.take(cols, axis=0) - points.take(rows, axis=0)
     dz = diff @ up
     # the horizontal part a column at a time: row_norms(diff - np.outer(dz, up)) exactly
-    sq = [np.square(diff[:, k] - dz * up[k]) for k in range(3)]
-    dxy = np.sqrt((sq[0] + sq[1]) + sq[2])
+    dxy = norm3(*(diff[:, k] - dz * up[k] for k in range(3)))
     tol = np.minimum(tol_m[rows], tol_m[cols]) + params.max_slope * dxy
     keep = np.abs(dz) < tol
     return _components(len(points), rows[keep], cols[keep], facing, area, params.min_area_m2)

@@ -439,6 +439,7 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
                    for leg in legs) + h
     below = local[:, 2] <= legs_top
     exact = cKDTree(local[below]) if below.any() else None
+    keys = [hy[:3] for hy in hyps]  # a placement: facing, lateral y0, buttocks' rear x_b
     angles = np.array([hy[0] for hy in hyps])
     Y0 = np.array([hy[1] for hy in hyps])
     XB = np.array([hy[2] for hy in hyps])
@@ -452,9 +453,19 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
         up_tmpl = pose_template(body, *leg, spacing_m=fit.sample_spacing_m)
         bx = up_tmpl.sites["buttock_rear"][0]
         t = (XB - bx)[:, None] * fwd + Y0[:, None] * left + (h - up_tmpl.seat_z_m) * UP
-        memo = None if cache is None else cache.setdefault(("fit-legs", key, leg, legs_top), {})
-        low, low_groups, frac, observed, rear_frac, extent, feet_free = _legs_stage(
-            memo, hyps, up_tmpl, R, t, dist, fit, h, exact, support, lo, cell, space, L_bp, hb)
+        # what no parameter decides per placement: the legs' collisions, the seat's
+        # support under the thighs, the feet over seen-free floor
+
+        def legs_stage(rows, tmpl=up_tmpl, t=t):
+            low, _ = _collisions(tmpl, R[rows], t[rows], dist, fit, LOWER_GROUPS, seat_h=h,
+                                 exact=exact)
+            return (low, *_seat_support(tmpl, R[rows], t[rows], support, lo, cell, space,
+                                        fit, L_bp, hb), _feet_free(tmpl, R[rows], t[rows], space))
+
+        memo_key = (key, leg, legs_top)
+        low, frac, observed, rear_frac, extent, feet_free = _per_placement(
+            _stage_memo(cache, "fit-legs", memo_key), keys, legs_stage)
+        low_groups = _group_samples(up_tmpl, LOWER_GROUPS)[2]
         n_low = low.sum(axis=1)
         # the paper's D_min: the seat carries at least D_min of the observed footprint and
         # reaches D_min of the thigh length under both thighs, with both buttocks on it
@@ -488,10 +499,15 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
             if not len(todo):
                 break
             tmpl = pose_template(body, *leg, rec, spacing_m=fit.sample_spacing_m)
-            n_up, up_any = _upper_stage(None if memo is None else
-                                        memo.setdefault(("upper", float(rec)), {}),
-                                        [hyps[i][:3] for i in todo], tmpl, R[todo], t[todo],
-                                        dist, fit, h)
+
+            def upper_stage(rows, tmpl=tmpl, t=t, todo=todo):
+                up, groups = _collisions(tmpl, R[todo[rows]], t[todo[rows]], dist, fit,
+                                         UPPER_GROUPS, seat_h=h)
+                return up.sum(axis=1), _group_any(up, groups)
+
+            n_up, up_any = _per_placement(
+                _stage_memo(cache, "fit-upper", (*memo_key, float(rec))),
+                [keys[i] for i in todo], upper_stage)
             ok = n_low[todo] + n_up <= fit.max_colliding_samples
             upper_free[todo, k] = ok
             better = n_up < n_up_best[todo]
@@ -562,50 +578,32 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
     return out
 
 
-def _legs_stage(memo, hyps, tmpl, R, t, dist, fit, h, exact, support, lo, cell, space, L_bp,
-                hb):
-    """Per placement, what no parameter decides: the legs' collisions (H, S), their
-    groups (S,), the seat support (four (H,) arrays of :func:`_seat_support`) and whether
-    the feet stand over seen-free floor (H,).
+def _stage_memo(cache, stage, key):
+    """The dict ``cache`` keeps for one stage of one seat and leg pose (None: no cache)."""
+    return None if cache is None else cache.setdefault((stage, *key), {})
 
-    Each placement's rows depend on it alone, so with ``memo`` (a dict kept for one seat
-    and leg pose) a placement already evaluated under another parameter set is looked
-    up, not evaluated again: a sweep's sets that share alpha and beta share them.
+
+def _per_placement(memo, keys, compute):
+    """``compute(rows)`` for the placements ``keys`` (one hashable key each, at least one):
+    a tuple of arrays whose first axis runs over ``rows``.
+
+    Each placement's rows depend on it alone, so with ``memo`` (a dict kept for one seat,
+    leg pose and stage) a placement already evaluated under another parameter set is
+    looked up, not evaluated again: a sweep's sets that share alpha and beta share it.
+    A first pass returns what it computed as it is (read-only: the memo keeps it).
     """
-    keys = [hy[:3] for hy in hyps]
-    miss = np.arange(len(hyps)) if memo is None else \
-        np.array([i for i, k in enumerate(keys) if k not in memo], dtype=np.int64)
+    if memo is None:
+        return compute(np.arange(len(keys)))
+    miss = np.array([i for i, k in enumerate(keys) if k not in memo], dtype=np.int64)
     if len(miss):
-        Rm, tm = R[miss], t[miss]
-        low, grp = _collisions(tmpl, Rm, tm, dist, fit, LOWER_GROUPS, seat_h=h, exact=exact)
-        sup = _seat_support(tmpl, Rm, tm, support, lo, cell, space, fit, L_bp, hb)
-        feet = _feet_free(tmpl, Rm, tm, space)
-        if memo is None:
-            return (low, grp, *sup, feet)
-        memo["groups"] = grp
-        for j, i in enumerate(miss):
-            memo[keys[i]] = (low[j], *(a[j] for a in sup), feet[j])
+        block = compute(miss)
+        for a in block:
+            a.setflags(write=False)
+        memo.update((keys[i], (block, j)) for j, i in enumerate(miss))
+        if len(miss) == len(keys):
+            return block
     rows = [memo[k] for k in keys]
-    cols = [np.array([r[c] for r in rows]) for c in range(1, 6)]
-    return (np.stack([r[0] for r in rows]), memo["groups"], *cols)
-
-
-def _upper_stage(memo, keys, tmpl, R, t, dist, fit, h):
-    """The upper body's colliding samples (H,) and the groups they hit (H, len(GROUPS))
-    at one recline, per placement; looked up in ``memo`` (one seat, leg pose and
-    recline) where another parameter set already evaluated the placement."""
-    miss = np.arange(len(keys)) if memo is None else \
-        np.array([i for i, k in enumerate(keys) if k not in memo], dtype=np.int64)
-    if len(miss):
-        up, groups = _collisions(tmpl, R[miss], t[miss], dist, fit, UPPER_GROUPS, seat_h=h)
-        n_up, up_any = up.sum(axis=1), _group_any(up, groups)
-        if memo is None:
-            return n_up, up_any
-        for j, i in enumerate(miss):
-            memo[keys[i]] = (n_up[j], up_any[j])
-    rows = [memo[k] for k in keys]
-    return (np.array([r[0] for r in rows], dtype=np.int64),
-            np.array([r[1] for r in rows], dtype=bool).reshape(len(keys), len(GROUPS)))
+    return tuple(np.stack([b[c][j] for b, j in rows]) for c in range(len(rows[0][0])))
 
 
 def _sweep_reclines(entries, reclines, dist, body, fit, h):
