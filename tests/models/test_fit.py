@@ -24,7 +24,14 @@ from affordances.models import (
     pose_template,
     seat_candidates,
 )
-from affordances.models._fit import _fill_gaps, _held, _masked_quantiles
+from affordances.models._fit import (
+    _fill_gaps,
+    _held,
+    _masked_quantiles,
+    _placements,
+    _RowMemo,
+)
+from affordances.models._support import SeatCandidate
 from affordances.synth import CATALOG, Wall
 
 from .. import scenes
@@ -312,10 +319,11 @@ def test_a_sweep_over_parameters_reuses_the_seats_neighbourhood_and_decides_the_
     env, first, _ = _fit([(chair, (0.0, 0.0, 0.0))], eye=(2.0, 0.3, 1.3), walls=(wall,))
     kept = [k for k in env.cache if isinstance(k, tuple) and k[0] == "fit-neighbourhood"]
     assert len(kept) >= 1 and "fit-index" in env.cache
-    # and each placement's legs stage, per leg pose: the first set below shares alpha and
-    # beta with the default, so it looks its placements up
+    # and each placement's legs stage, per leg pose, over the seat's placements: the first
+    # set below shares alpha and beta with the default, so it looks its placements up
     legs = [k for k in env.cache if isinstance(k, tuple) and k[0] == "fit-legs"]
-    assert legs and all(len(env.cache[k]) > 1 for k in legs)
+    assert legs and all(env.cache[k].done.sum() > 1 for k in legs)
+    assert [k for k in env.cache if isinstance(k, tuple) and k[0] == "fit-placements"]
     for other in (AffordanceParams(gamma_deg=10.0, d_min=0.6, d_max=1.2),
                   AffordanceParams(alpha_deg=20.0, beta_deg=20.0, d_max=1.2)):
         again = detect_fit_in_environment(env, other, BODY).to_dict()
@@ -325,3 +333,49 @@ def test_a_sweep_over_parameters_reuses_the_seats_neighbourhood_and_decides_the_
             d.pop("timings_ms", None)
         assert again == fresh
     assert first.affordances[WITH_BACKREST]
+
+
+def test_a_parameter_set_tries_the_placements_its_d_max_allows_and_counts_the_deep_strips():
+    # a 1.9 m x 0.8 m mattress: across it (0.8 m) a strip is shallow, along it deep
+    rng = np.random.default_rng(0)
+    xy = rng.uniform((-0.95, -0.4), (0.95, 0.4), size=(4000, 2))
+    pts = np.c_[xy, np.full(len(xy), 0.45)]
+    cand = SeatCandidate((0,), np.arange(len(pts)), pts, 0.45,
+                         np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]))
+    d = BODY.dimensions
+    L_bp, hb = d.buttock_popliteal_length_m, d.hip_breadth_sitting_m
+    every = _placements(cand, FitParams(), PARAMS.knee_slack_m, (), L_bp, hb)
+    assert np.all(every.depth > 0.7) and every.depth.max() > 1.8
+    for d_max in (1.1, 2.0, 5.0):
+        p = PARAMS.replace(d_max=d_max)
+        idx, too_deep = every.select(p, L_bp, hb)
+        assert np.all(every.depth[idx] <= d_max * L_bp)
+        assert len(idx) == int((every.depth <= d_max * L_bp).sum())
+        assert too_deep == int((every.strip_depth > d_max * L_bp).sum())
+    assert every.select(PARAMS.replace(d_max=1.1), L_bp, hb)[1] > 0
+    assert every.select(PARAMS.replace(d_max=5.0), L_bp, hb)[1] == 0
+    # one seat only (no sofa): a facing across which the seat is wider than D_max hip
+    # breadths is not tried
+    single = PARAMS.replace(multi_seat=False, d_max=4.0)
+    idx, _ = every.select(single, L_bp, hb)
+    assert len(idx) and np.all(every.width[idx] <= 4.0 * hb)
+    assert len(idx) < len(every.angle)
+
+
+def test_a_row_memo_computes_each_placement_once_and_gives_it_back_in_the_asked_order():
+    calls = []
+
+    def compute(rows, at):
+        calls.append(at[rows].tolist())
+        return at[rows] * 10, np.c_[at[rows], -at[rows]]
+
+    memo = _RowMemo(8)
+    a = np.array([5, 1, 3])
+    first = memo.get(a, lambda rows: compute(rows, a))
+    b = np.array([3, 0, 5, 7])
+    again = memo.get(b, lambda rows: compute(rows, b))
+    assert calls == [[5, 1, 3], [0, 7]]
+    assert first[0].tolist() == [50, 10, 30] and again[0].tolist() == [30, 0, 50, 70]
+    assert again[1].tolist() == [[3, -3], [0, 0], [5, -5], [7, -7]]
+    assert memo.get(b, lambda rows: compute(rows, b))[0].tolist() == [30, 0, 50, 70]
+    assert len(calls) == 2

@@ -95,9 +95,14 @@ def detect_fit_in_environment(env, params, body, *, input_name=None, fit=None):
     pts = env.points_world
     index = _memo(env, "fit-index", PointIndex, pts,
                   env.cloud.valid_index if env.cloud.is_organized else None)
-    cands = seat_candidates(env.planes, pts, (kin.min_height_m, kin.max_height_m),
-                            horizontal_tol_deg=params.horizontal_tol_deg)
-    facings = _backrest_facings(env, cands, params)
+    # the candidates and their backrest facings depend on the agent's height range and
+    # the plane tolerances alone: a sweep's sets with the same alpha and beta share them
+    heights = (kin.min_height_m, kin.max_height_m)
+    cands = _memo(env, ("fit-candidates", heights, params.horizontal_tol_deg),
+                  seat_candidates, env.planes, pts, heights,
+                  horizontal_tol_deg=params.horizontal_tol_deg)
+    facings = _memo(env, ("fit-facings", heights, params.horizontal_tol_deg,
+                          params.vertical_tol_deg), _backrest_facings, env, cands, params)
     reports, detections, p1, p2 = [], [], [], []
     for cand, extra in zip(cands, facings, strict=True):
         fits = fit_seat(cand, pts, space, body, params, kin, fit=fit, extra_facings=extra,

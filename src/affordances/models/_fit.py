@@ -313,7 +313,7 @@ class _Neighbourhood:
     def __init__(self, rows, points, lo, hi, dist, support, cell_m, h, fit):
         self.rows, self.points, self.lo, self.hi = rows, points, lo, hi
         self.dist, self.support, self.cell_m = dist, support, cell_m
-        self._h, self._fit, self._deep = h, fit, None
+        self._h, self._fit, self._deep, self._exact = h, fit, None, None
 
     @classmethod
     def around(cls, cand, points_world, index, body, fit):
@@ -335,6 +335,18 @@ class _Neighbourhood:
     @staticmethod
     def _map_shape(lo, hi, cell):
         return tuple(np.maximum(np.ceil((hi[:2] - lo[:2]) / cell).astype(int), 1))
+
+    def exact(self, top_z):
+        """A k-d tree of the points, at least of all up to ``top_z`` (None: none is).
+
+        The legs' exact distances (see _collisions) are decided by the points up to the
+        legs' top; a tree of more points decides the same, so one tree serves every leg
+        pose whose top is not higher than the one it was built for.
+        """
+        if self._exact is None or self._exact[0] < top_z:
+            below = self.points[:, 2] <= top_z
+            self._exact = (top_z, cKDTree(self.points[below]) if below.any() else None)
+        return self._exact[1]
 
     def deep(self):
         """The deep-support map, its connected parts and each part's widest disk (m)."""
@@ -426,45 +438,50 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
     local_rows, local, lo = near.rows, near.points, near.lo
     dist, support, cell = near.dist, near.support, near.cell_m
 
-    hyps, too_deep = _hypotheses(cand, fit, params, extra_facings, L_bp, hb)
+    # the placements under the widest D_max: a sweep's sets pick theirs from one list,
+    # and what a placement gives is kept per placement (_per_placement)
+    slack = float(params.knee_slack_m)
+    seat_key = (key, tuple(tuple(float(v) for v in f) for f in extra_facings), slack)
+    every = cache.get(("fit-placements", *seat_key)) if cache is not None else None
+    if every is None:
+        every = _placements(cand, fit, slack, extra_facings, L_bp, hb)
+        if cache is not None:
+            cache[("fit-placements", *seat_key)] = every
+    n_all = len(every.angle)
+    idx, too_deep = every.select(params, L_bp, hb)
     counts = {"too_deep": too_deep}
-    if not hyps:
+    if not len(idx):
         reason = (f"too deep: more than {params.d_max * L_bp:.2f} m along the thighs in every "
                   f"direction (D_max {params.d_max:g} x thigh length {L_bp:.2f} m)"
                   if too_deep else "no room for the body on it")
         return [SeatFit(Check(False, (reason,), {"height_m": h}), counts=counts)]
     # exact distances for the legs (see _collisions); a point higher than every shank and
     # foot sample by more than their radius cannot decide a collision
-    legs_top = max(_legs_top(pose_template(body, *leg, spacing_m=fit.sample_spacing_m))
+    legs_top = max(_legs_top(pose_template(body, *leg, spacing_m=fit.sample_spacing_m), fit)
                    for leg in legs) + h
-    below = local[:, 2] <= legs_top
-    exact = cKDTree(local[below]) if below.any() else None
-    keys = [hy[:3] for hy in hyps]  # a placement: facing, lateral y0, buttocks' rear x_b
-    angles = np.array([hy[0] for hy in hyps])
-    Y0 = np.array([hy[1] for hy in hyps])
-    XB = np.array([hy[2] for hy in hyps])
-    R = _rotations(angles)
+    R = _rotations(every.angle[idx])
     fwd, left = R[:, :, 0], R[:, :, 1]
-    n_h = len(hyps)
+    XB, Y0 = every.xb[idx], every.y0[idx]
+    n_h = len(idx)
     fail = {"legs": 0, "support": 0, "deep": 0, "observed": 0, "feet": 0, "collision": 0}
     group_hits = np.zeros(len(GROUPS), dtype=np.int64)
-    found = []  # per valid (hypothesis, leg pose): its evaluation
-    for leg in legs:
+    found = []  # per leg pose, its valid placements' evaluation
+    for li, leg in enumerate(legs):
         up_tmpl = pose_template(body, *leg, spacing_m=fit.sample_spacing_m)
         bx = up_tmpl.sites["buttock_rear"][0]
         t = (XB - bx)[:, None] * fwd + Y0[:, None] * left + (h - up_tmpl.seat_z_m) * UP
+        leg_key = (*seat_key, leg)
         # what no parameter decides per placement: the legs' collisions, the seat's
         # support under the thighs, the feet over seen-free floor
 
         def legs_stage(rows, tmpl=up_tmpl, t=t):
             low, _ = _collisions(tmpl, R[rows], t[rows], dist, fit, LOWER_GROUPS, seat_h=h,
-                                 exact=exact)
+                                 exact=near.exact(legs_top))
             return (low, *_seat_support(tmpl, R[rows], t[rows], support, lo, cell, space,
                                         fit, L_bp, hb), _feet_free(tmpl, R[rows], t[rows], space))
 
-        memo_key = (key, leg, legs_top)
         low, frac, observed, rear_frac, extent, feet_free = _per_placement(
-            _stage_memo(cache, "fit-legs", memo_key), keys, legs_stage)
+            cache, "fit-legs", leg_key, n_all, idx, legs_stage)
         low_groups = _group_samples(up_tmpl, LOWER_GROUPS)[2]
         n_low = low.sum(axis=1)
         # the paper's D_min: the seat carries at least D_min of the observed footprint and
@@ -498,16 +515,8 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
         for k, rec in enumerate(reclines):
             if not len(todo):
                 break
-            tmpl = pose_template(body, *leg, rec, spacing_m=fit.sample_spacing_m)
-
-            def upper_stage(rows, tmpl=tmpl, t=t, todo=todo):
-                up, groups = _collisions(tmpl, R[todo[rows]], t[todo[rows]], dist, fit,
-                                         UPPER_GROUPS, seat_h=h)
-                return up.sum(axis=1), _group_any(up, groups)
-
-            n_up, up_any = _per_placement(
-                _stage_memo(cache, "fit-upper", (*memo_key, float(rec))),
-                [keys[i] for i in todo], upper_stage)
+            n_up, up_any = _upper(cache, leg_key, n_all, idx[todo], body, leg, rec, R[todo],
+                                  t[todo], dist, fit, h)
             ok = n_low[todo] + n_up <= fit.max_colliding_samples
             upper_free[todo, k] = ok
             better = n_up < n_up_best[todo]
@@ -537,37 +546,62 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
         unknown = np.ones(len(vi))
         if space is not None:
             for k in np.unique(first):
-                sel = first == k
+                sel = np.flatnonzero(first == k)
                 tmpl = pose_template(body, *leg, reclines[k], spacing_m=fit.sample_spacing_m)
-                pts = tmpl.samples[tmpl.group_mask(COLLISION_GROUPS)]
-                st = space.classify(_place(R[vi[sel]], t[vi[sel]], pts).reshape(-1, 3))
-                unknown[sel] = (st.reshape(int(sel.sum()), -1) == UNKNOWN).mean(axis=1)
+
+                def unknown_stage(rows, tmpl=tmpl, at=vi[sel], t=t):
+                    pts = tmpl.samples[tmpl.group_mask(COLLISION_GROUPS)]
+                    r = at[rows]
+                    st = space.classify(_place(R[r], t[r], pts).reshape(-1, 3))
+                    return ((st.reshape(len(r), -1) == UNKNOWN).mean(axis=1),)
+
+                unknown[sel] = _per_placement(cache, "fit-unknown", (*leg_key, float(reclines[k])),
+                                              n_all, idx[vi[sel]], unknown_stage)[0]
         score = frac[vi] * (0.5 + 0.5 * observed[vi]) * (1 - 0.5 * unknown)
         seat_xy = (np.einsum("hij,j->hi", R[vi], up_tmpl.sites["seat_contact"]) + t[vi])[:, :2]
-        for j, i in enumerate(vi):
-            found.append({"score": float(score[j]), "leg": leg, "i": int(i), "R": R[i],
-                          "seat_xy": seat_xy[j],
-                          "places": max(1, int(hyps[i][4] // hb)) if params.multi_seat else 1,
-                          "t": t[i], "support": float(frac[i]), "observed": float(observed[i]),
-                          "unknown": float(unknown[j]), "recline_index": int(first[j]),
-                          "n_low": int(n_low[i])})
+        found.append({"score": score, "leg": np.full(len(vi), li), "i": vi, "seat_xy": seat_xy,
+                      "t": t[vi], "support": frac[vi], "observed": observed[vi],
+                      "unknown": unknown, "recline_index": first, "n_low": n_low[vi]})
     counts.update(fail)
     counts.update({f"collide_{g}": int(group_hits[i]) for i, g in enumerate(GROUPS)
                    if group_hits[i]})
     counts["n_hypotheses"] = n_h * len(legs)
-    counts["n_valid"] = len(found)
-    if not found:
+    n_found = sum(len(f["i"]) for f in found)
+    counts["n_valid"] = n_found
+    if not n_found:
         return [SeatFit(Check(False, (_why_not(fail, group_hits, params, n_h * len(legs)),),
                               {"height_m": h}), counts=counts)]
-    found.sort(key=lambda e: -e["score"])
+    found = {k: np.concatenate([f[k] for f in found]) for k in found[0]}
+    order = np.argsort(-found["score"], kind="stable")          # best first, then found
+    found = {k: v[order] for k, v in found.items()}
+    entries = {}
+
+    def entry(p):
+        """The evaluation of the p-th best valid placement (kept: the back's search
+        adds to it)."""
+        if p not in entries:
+            i, leg = int(found["i"][p]), legs[int(found["leg"][p])]
+            entries[p] = {
+                "score": float(found["score"][p]), "leg": leg, "i": i, "at": int(idx[i]),
+                "R": R[i], "t": found["t"][p], "seat_xy": found["seat_xy"][p],
+                "places": max(1, int(float(every.width[idx[i]]) // hb))
+                if params.multi_seat else 1,
+                "support": float(found["support"][p]), "observed": float(found["observed"][p]),
+                "unknown": float(found["unknown"][p]),
+                "recline_index": int(found["recline_index"][p]),
+                "n_low": int(found["n_low"][p])}
+        return entries[p]
+
+    memo = (cache, seat_key, n_all)
     out = []
-    for e in _places(found, hb, fit.max_places):
+    for p in _places(found["seat_xy"], hb, fit.max_places):
+        e = entry(p)
         # the back is searched among the placements at this place
-        here = [f for f in found if np.linalg.norm(f["seat_xy"] - e["seat_xy"]) < hb / 2]
+        here = [entry(q) for q in np.flatnonzero(_apart(found["seat_xy"], e["seat_xy"]) < hb / 2)]
         tmpl = pose_template(body, *e["leg"], reclines[e["recline_index"]],
                              spacing_m=fit.sample_spacing_m)
-        width, depth = hyps[e["i"]][4], hyps[e["i"]][3]
-        _sweep_reclines(here, reclines, dist, body, fit, h)
+        width, depth = float(every.width[e["at"]]), float(every.depth[e["at"]])
+        _sweep_reclines(here, reclines, dist, body, fit, h, memo)
         back = _fit_back(here, reclines, dist, local, local_rows, space, body, params, fit, h)
         values = {"height_m": h, "support": e["support"], "observed": e["observed"],
                   "unknown": e["unknown"], "places": e["places"], "width_m": width,
@@ -578,43 +612,79 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
     return out
 
 
-def _stage_memo(cache, stage, key):
-    """The dict ``cache`` keeps for one stage of one seat and leg pose (None: no cache)."""
-    return None if cache is None else cache.setdefault((stage, *key), {})
+def _upper(cache, leg_key, n_all, at, body, leg, rec, R, t, dist, fit, h):
+    """Per placement (``R``, ``t``; ``at`` in the seat's placements): the upper body's
+    colliding samples at recline ``rec``, and which groups collide."""
+    tmpl = pose_template(body, *leg, rec, spacing_m=fit.sample_spacing_m)
+
+    def upper_stage(rows):
+        up, groups = _collisions(tmpl, R[rows], t[rows], dist, fit, UPPER_GROUPS, seat_h=h)
+        return up.sum(axis=1), _group_any(up, groups)
+
+    return _per_placement(cache, "fit-upper", (*leg_key, float(rec)), n_all, at, upper_stage)
 
 
-def _per_placement(memo, keys, compute):
-    """``compute(rows)`` for the placements ``keys`` (one hashable key each, at least one):
-    a tuple of arrays whose first axis runs over ``rows``.
+def _apart(xy, p):
+    """(N,) distances of (N, 2) points from the point ``p``."""
+    dx, dy = xy[:, 0] - p[0], xy[:, 1] - p[1]
+    return np.sqrt(dx * dx + dy * dy)
 
-    Each placement's rows depend on it alone, so with ``memo`` (a dict kept for one seat,
-    leg pose and stage) a placement already evaluated under another parameter set is
-    looked up, not evaluated again: a sweep's sets that share alpha and beta share it.
-    A first pass returns what it computed as it is (read-only: the memo keeps it).
-    """
-    if memo is None:
-        return compute(np.arange(len(keys)))
-    miss = np.array([i for i, k in enumerate(keys) if k not in memo], dtype=np.int64)
-    if len(miss):
+
+class _RowMemo:
+    """One stage's results for every placement of a seat (:class:`_Placements`), filled
+    in as parameter sets ask for them: the stage's arrays over all placements and which
+    rows are done."""
+
+    def __init__(self, n):
+        self.done = np.zeros(n, dtype=bool)
+        self.arrays = None
+
+    def get(self, idx, compute):
+        """``compute(rows)`` for the placements ``idx`` (``rows`` index ``idx``): the
+        rows already done are looked up, the others computed and kept."""
+        miss = np.flatnonzero(~self.done[idx])
+        if not len(miss):
+            return tuple(a[idx] for a in self.arrays)
         block = compute(miss)
-        for a in block:
-            a.setflags(write=False)
-        memo.update((keys[i], (block, j)) for j, i in enumerate(miss))
-        if len(miss) == len(keys):
+        if self.arrays is None:
+            self.arrays = tuple(np.zeros((len(self.done), *a.shape[1:]), dtype=a.dtype)
+                                for a in block)
+        at = idx[miss]
+        for full, a in zip(self.arrays, block, strict=True):
+            full[at] = a
+        self.done[at] = True
+        if len(miss) == len(idx):
             return block
-    rows = [memo[k] for k in keys]
-    return tuple(np.stack([b[c][j] for b, j in rows]) for c in range(len(rows[0][0])))
+        return tuple(a[idx] for a in self.arrays)
 
 
-def _sweep_reclines(entries, reclines, dist, body, fit, h):
+def _per_placement(cache, stage, key, n, idx, compute):
+    """``compute(rows)``, a tuple of arrays whose first axis runs over ``rows`` (indices
+    into ``idx``, the placements asked for, of the seat's ``n``).
+
+    Each placement's rows depend on it alone, so with ``cache`` (the detection's cache) a
+    placement already evaluated under another parameter set, for the same seat (``key``)
+    and stage, is looked up, not evaluated again.
+    """
+    if cache is None:
+        return compute(np.arange(len(idx)))
+    memo = cache.get((stage, *key))
+    if memo is None:
+        memo = cache[(stage, *key)] = _RowMemo(n)
+    return memo.get(idx, compute)
+
+
+def _sweep_reclines(entries, reclines, dist, body, fit, h, memo):
     """Per placement (an entry of ``found`` that has none yet): the gaps behind its
     back-contact rows at each recline (``gaps``, ``contacts``) and whether the upper body
-    is free there (``free``), for the back's search.
+    is free there (``free``), for the back's search. ``memo``: (cache, seat key, number
+    of the seat's placements), see _per_placement.
 
     Freedom is tested only where it can matter: below the least free recline (the
     search's ``recline_index``) the body collided, at it it is free, and a recline whose
     back touches nothing, or tips over, is no option for :func:`_back_option` anyway.
     """
+    cache, seat_key, n_all = memo
     todo = [e for e in entries if "free" not in e]
     legs = {}
     for e in todo:
@@ -623,19 +693,24 @@ def _sweep_reclines(entries, reclines, dist, body, fit, h):
     for leg, group in legs.items():
         R = np.stack([e["R"] for e in group])
         t = np.stack([e["t"] for e in group])
+        at = np.array([e["at"] for e in group], dtype=np.int64)
         n_low = np.array([e["n_low"] for e in group])
         first = np.array([e["recline_index"] for e in group])
         gaps = np.full((len(group), len(reclines), fit.back_rows, fit.back_cols), np.inf,
                        dtype=np.float32)
-        tmpls = [pose_template(body, *leg, rec, spacing_m=fit.sample_spacing_m)
-                 for rec in reclines]
-        for k, tmpl in enumerate(tmpls):
-            grid, n_out = _back_grid(tmpl, body, fit)
-            # touching: a surface behind the back within contact_m (probed from half of
-            # that behind it, so that an edge below or beside the row does not count)
-            probe = grid.reshape(-1, 3) + n_out * (fit.contact_m / 2)
-            gaps[:, k] = dist.distance(_place(R, t, probe).reshape(-1, 3)).reshape(
-                len(group), fit.back_rows, fit.back_cols)
+        for k, rec in enumerate(reclines):
+            tmpl = pose_template(body, *leg, rec, spacing_m=fit.sample_spacing_m)
+
+            def gaps_stage(rows, tmpl=tmpl, R=R, t=t):
+                grid, n_out = _back_grid(tmpl, body, fit)
+                # touching: a surface behind the back within contact_m (probed from half
+                # of that behind it, so that an edge below or beside the row does not count)
+                probe = grid.reshape(-1, 3) + n_out * (fit.contact_m / 2)
+                return (dist.distance(_place(R[rows], t[rows], probe).reshape(-1, 3)).reshape(
+                    len(rows), fit.back_rows, fit.back_cols).astype(np.float32),)
+
+            gaps[:, k] = _per_placement(cache, "fit-gaps", (*seat_key, leg, float(rec)), n_all,
+                                        at, gaps_stage)[0]
         contacts = gaps <= thr
         held = _held(contacts)
         tips = _tips_over(held, reclines, fit)
@@ -644,20 +719,24 @@ def _sweep_reclines(entries, reclines, dist, body, fit, h):
         need = (ks > first[:, None]) & held.any(axis=-1) & ~tips
         for k in np.flatnonzero(need.any(axis=0)):
             rows = np.flatnonzero(need[:, k])
-            up, _ = _collisions(tmpls[k], R[rows], t[rows], dist, fit, UPPER_GROUPS, seat_h=h)
-            free[rows, k] = n_low[rows] + up.sum(axis=1) <= fit.max_colliding_samples
+            n_up, _ = _upper(cache, (*seat_key, leg), n_all, at[rows], body, leg, reclines[k],
+                             R[rows], t[rows], dist, fit, h)
+            free[rows, k] = n_low[rows] + n_up <= fit.max_colliding_samples
         for j, e in enumerate(group):
             e["free"], e["gaps"], e["contacts"] = free[j], gaps[j], contacts[j]
 
 
-def _places(found, spacing_m, at_most):
-    """The best placements at least ``spacing_m`` apart (seat positions), best first."""
+def _places(seat_xy, spacing_m, at_most):
+    """Positions (into ``seat_xy``, (N, 2), best first) of the best placements at least
+    ``spacing_m`` apart, best first: each the best one far enough from those before."""
     chosen = []
-    for e in found:
-        if all(np.linalg.norm(e["seat_xy"] - c["seat_xy"]) >= spacing_m for c in chosen):
-            chosen.append(e)
-            if len(chosen) >= at_most:
-                break
+    far = np.ones(len(seat_xy), dtype=bool)
+    while len(chosen) < at_most:
+        p = int(np.argmax(far))
+        if not far[p]:
+            break
+        chosen.append(p)
+        far &= _apart(seat_xy, seat_xy[p]) >= spacing_m
     return chosen
 
 
@@ -667,8 +746,34 @@ def _a2w(R, t):
     return out
 
 
-def _hypotheses(cand, fit, params, extra_facings, L_bp, hb):
-    """Placements to try: (facing angle, lateral y0, buttocks' rear x_b, depth, width).
+@dataclass(frozen=True, eq=False)
+class _Placements:
+    """Every placement the fit may try on one seat, whatever D_max and ``multi_seat``
+    say: (H,) facing angle, lateral y0, buttocks' rear x_b, and the depth and width of
+    the strip each lies in; (S,) depth and width of every strip that holds enough of the
+    seat. A parameter set tries a subset (:meth:`select`): a sweep's sets share the
+    placements and every result kept per placement."""
+
+    angle: np.ndarray
+    y0: np.ndarray
+    xb: np.ndarray
+    depth: np.ndarray
+    width: np.ndarray
+    strip_depth: np.ndarray
+    strip_width: np.ndarray
+
+    def select(self, params, L_bp, hb):
+        """The placements ``params`` tries (indices, in order) and how many strips it
+        finds deeper than D_max thigh lengths."""
+        facing_ok = params.multi_seat | ~(self.width > params.d_max * hb)
+        strip_ok = params.multi_seat | ~(self.strip_width > params.d_max * hb)
+        too_deep = int((strip_ok & (self.strip_depth > params.d_max * L_bp)).sum())
+        idx = np.flatnonzero(facing_ok & ~(self.depth > params.d_max * L_bp))
+        return idx, too_deep
+
+
+def _placements(cand, fit, knee_slack_m, extra_facings, L_bp, hb):
+    """The :class:`_Placements` of a seat.
 
     Per facing the seat's points are cut into strips one hip breadth wide; in each strip
     the agent sits anywhere from as far back as its knees allow (its knees at most
@@ -678,15 +783,13 @@ def _hypotheses(cand, fit, params, extra_facings, L_bp, hb):
     angles = _facing_angles(cand, fit.facings, extra_facings)
     cxy = cand.points_world[:, :2]
     sub = cxy[::max(1, len(cxy) // 3000)]
-    hyps, too_deep = [], 0
-    slack = params.knee_slack_m if np.isfinite(params.knee_slack_m) else 10.0
+    hyps, strips_dw = [], []
+    slack = knee_slack_m if np.isfinite(knee_slack_m) else 10.0
     for ang in angles:
         f = np.array([np.cos(ang), np.sin(ang)])
         a, b = sub @ f, sub @ np.array([-f[1], f[0]])
         b0, b1 = quantiles(b, (0.02, 0.98))
         width = float(b1 - b0)
-        if not params.multi_seat and width > params.d_max * hb:
-            continue
         if width <= hb:
             lats = np.array([(b0 + b1) / 2])
         else:
@@ -699,15 +802,15 @@ def _hypotheses(cand, fit, params, extra_facings, L_bp, hb):
             if n_in < 5:
                 continue
             depth = float(a_f - a_r)
-            if depth > params.d_max * L_bp:
-                too_deep += 1
-                continue
+            strips_dw.append((depth, width))
             x_lo = max(min(a_f - L_bp - slack, a_r), a_r - 0.1) - 0.02
             x_hi = max(a_f - L_bp + 0.10, a_r + 0.15)
             n_x = int(np.floor((x_hi - x_lo) / fit.depth_step_m)) + 1
             for x_b in np.linspace(x_lo, x_hi, max(2, min(n_x, fit.max_depth_positions))):
                 hyps.append((float(ang), float(y0), float(x_b), depth, width))
-    return hyps, too_deep
+    cols = np.array(hyps, dtype=np.float64).reshape(-1, 5).T
+    dw = np.array(strips_dw, dtype=np.float64).reshape(-1, 2).T
+    return _Placements(*(np.ascontiguousarray(c) for c in cols), *dw)
 
 
 def _masked_quantiles(values, masks, qs):
@@ -819,10 +922,12 @@ def _feet_free(tmpl, R, t, space):
     return (st[:, :2] == FREE).all(axis=1) | (st[:, 2:] == FREE).all(axis=1)
 
 
-def _legs_top(tmpl):
-    """Highest reach of the shanks' and feet's capsules above the seat (agent frame)."""
+def _legs_top(tmpl, fit):
+    """Highest reach of the shanks' and feet's capsules above the seat (agent frame):
+    their radius, or the least core of a leg's collision (see _collisions) if larger."""
     legs = tmpl.group_mask(("shank", "foot"))
-    return float(np.max(tmpl.samples[legs, 2] + tmpl.radius_m[legs]) - tmpl.seat_z_m)
+    reach = np.maximum(tmpl.radius_m[legs], fit.sample_spacing_m / 2 + 1e-3)
+    return float(np.max(tmpl.samples[legs, 2] + reach) - tmpl.seat_z_m)
 
 
 def _group_any(hit, group):

@@ -10,6 +10,7 @@ candidate only has to say *where* to try the body, not how big the seat is.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -44,10 +45,14 @@ class SeatCandidate:
     height_m: float
     axes: np.ndarray
 
-    @property
+    @cached_property
     def center(self):
+        """(3,) the middle of the points' 2-98 % range in the floor plane, at the seat's
+        height (read-only; computed once)."""
         lo, hi = np.quantile(self.points_world[:, :2], [0.02, 0.98], axis=0)
-        return np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, self.height_m])
+        out = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, self.height_m])
+        out.setflags(write=False)
+        return out
 
 
 def seat_candidates(planes, points_world, height_range_m, *, horizontal_tol_deg=15.0,
