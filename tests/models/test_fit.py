@@ -29,6 +29,7 @@ from affordances.models._fit import (
     _held,
     _masked_quantiles,
     _placements,
+    _row_width,
     _RowMemo,
 )
 from affordances.models._support import SeatCandidate
@@ -379,3 +380,34 @@ def test_a_row_memo_computes_each_placement_once_and_gives_it_back_in_the_asked_
     assert again[1].tolist() == [[3, -3], [0, 0], [5, -5], [7, -7]]
     assert memo.get(b, lambda rows: compute(rows, b))[0].tolist() == [30, 0, 50, 70]
     assert len(calls) == 2
+
+
+def test_row_width_closes_and_labels_each_row_as_ndimage_does():
+    from scipy import ndimage
+
+    def reference(comp, rows, cols):
+        widths = []
+        for i in np.unique(rows):
+            line = comp[i] | ndimage.binary_closing(comp[i], structure=np.ones(3, dtype=bool))
+            lab, _ = ndimage.label(line)
+            ids = {int(v) for v in lab[cols[rows == i]] if v}
+            if ids:
+                widths.append(max(int((lab == k).sum()) for k in ids))
+        if not widths:
+            jj = np.nonzero(comp)[1]
+            return int(jj.max() - jj.min() + 1)
+        return float(np.median(widths))
+
+    rng = np.random.default_rng(1)
+    for _ in range(500):
+        h, w = rng.integers(1, 12), rng.integers(1, 15)
+        comp = rng.random((h, w)) < rng.uniform(0.2, 0.9)
+        if not comp.any():
+            continue
+        n = rng.integers(1, 20)
+        rows, cols = rng.integers(0, h, n), rng.integers(0, w, n)
+        got, want = _row_width(comp, rows, cols), reference(comp, rows, cols)
+        assert got == want and type(got) is type(want)
+    # a gap of two cells is bridged, one of three is not
+    comp = np.array([[1, 0, 0, 1, 1, 0, 0, 0, 1]], dtype=bool)
+    assert _row_width(comp, np.array([0]), np.array([0])) == 5.0

@@ -314,6 +314,7 @@ class _Neighbourhood:
         self.rows, self.points, self.lo, self.hi = rows, points, lo, hi
         self.dist, self.support, self.cell_m = dist, support, cell_m
         self._h, self._fit, self._deep, self._exact = h, fit, None, None
+        self._occupied = None
 
     @classmethod
     def around(cls, cand, points_world, index, body, fit):
@@ -335,6 +336,12 @@ class _Neighbourhood:
     @staticmethod
     def _map_shape(lo, hi, cell):
         return tuple(np.maximum(np.ceil((hi[:2] - lo[:2]) / cell).astype(int), 1))
+
+    def occupied_centres(self):
+        """(V, 3) centres of the distance field's occupied voxels (computed once)."""
+        if self._occupied is None:
+            self._occupied = self.dist.centres(np.argwhere(self.dist.occupied))
+        return self._occupied
 
     def exact(self, top_z):
         """A k-d tree of the points, at least of all up to ``top_z`` (None: none is).
@@ -435,7 +442,7 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
         near = _Neighbourhood.around(cand, points_world, index, body, fit)
         if cache is not None:
             cache[key] = near
-    local_rows, local, lo = near.rows, near.points, near.lo
+    lo = near.lo
     dist, support, cell = near.dist, near.support, near.cell_m
 
     # the placements under the widest D_max: a sweep's sets pick theirs from one list,
@@ -602,7 +609,7 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
                              spacing_m=fit.sample_spacing_m)
         width, depth = float(every.width[e["at"]]), float(every.depth[e["at"]])
         _sweep_reclines(here, reclines, dist, body, fit, h, memo)
-        back = _fit_back(here, reclines, dist, local, local_rows, space, body, params, fit, h)
+        back = _fit_back(here, reclines, near, space, body, params, fit, h, memo)
         values = {"height_m": h, "support": e["support"], "observed": e["observed"],
                   "unknown": e["unknown"], "places": e["places"], "width_m": width,
                   "depth_m": depth}
@@ -1024,8 +1031,20 @@ def _back_grid(tmpl, body, fit):
 
     The back-contact segment runs on the back surface from the sacrum (``sacrum_height``
     of the sitting height above the seat, the lowest part of the back a backrest meets
-    above the buttocks) to the shoulder blades (``back_upper``).
+    above the buttocks) to the shoulder blades (``back_upper``). Kept on the (cached,
+    immutable) template.
     """
+    memo = tmpl.__dict__.setdefault("_back_grid", {})
+    key = (id(body), fit.back_rows, fit.back_cols, fit.sacrum_height)
+    if key not in memo:
+        grid, n_out = _back_grid_of(tmpl, body, fit)
+        grid.setflags(write=False)
+        n_out.setflags(write=False)
+        memo[key] = (grid, n_out)
+    return memo[key]
+
+
+def _back_grid_of(tmpl, body, fit):
     d = body.dimensions
     rear, lumbar, upper = (tmpl.joints["buttock_rear"], tmpl.sites["back_lower"],
                            tmpl.sites["back_upper"])
@@ -1042,17 +1061,22 @@ def _back_grid(tmpl, body, fit):
     return grid, n_out / np.linalg.norm(n_out)
 
 
-def _fit_back(found, reclines, dist, local, local_rows, space, body, params, fit, h):
+def _fit_back(found, reclines, near, space, body, params, fit, h, memo):
     """The back support of the best placement that leans on something.
 
     Among all collision-free (placement, recline) pairs of the f1 placements, those holding
     nearly the most rows of the back compete: the one squarest to its support wins, then
     the one reclined least; its rows are then classified supported, free or unknown.
+    What does not depend on D_min and D_max is kept per placement and recline in the
+    cache of ``memo`` (see _sweep_reclines).
     """
     e, k = _back_option(found, reclines, fit)
     tmpl = pose_template(body, *e["leg"], reclines[k], spacing_m=fit.sample_spacing_m)
     contact = e["contacts"][k]
     R, t, places = e["R"], e["t"], e["places"]
+    cache, seat_key, _ = memo
+    kept = {} if cache is None else cache.setdefault(
+        ("fit-back", *seat_key, e["leg"], e["at"], float(reclines[k])), {})
     a2w = _a2w(R, t)
     grid, n_out = _back_grid(tmpl, body, fit)
     Wg = grid @ R.T + t
@@ -1061,12 +1085,13 @@ def _fit_back(found, reclines, dist, local, local_rows, space, body, params, fit
     row_contact = _held(contact)
     rows[row_contact] = ROW_SUPPORTED
     if space is not None:
-        offs = np.arange(0.0, fit.reach_m + 1e-9, 0.04)
-        layers = Wg[:, :, None, :] + offs[None, None, :, None] * n_world
-        st = space.classify(layers.reshape(-1, 3)).reshape(fit.back_rows, -1)
-        # a row the sensor saw through (most of the space behind it empty) holds nothing
-        seen = (st == FREE).mean(axis=1) >= 0.5
-        rows[~row_contact & seen] = ROW_FREE
+        if "seen" not in kept:
+            offs = np.arange(0.0, fit.reach_m + 1e-9, 0.04)
+            layers = Wg[:, :, None, :] + offs[None, None, :, None] * n_world
+            st = space.classify(layers.reshape(-1, 3)).reshape(fit.back_rows, -1)
+            # a row the sensor saw through (most of the space behind it empty) holds nothing
+            kept["seen"] = (st == FREE).mean(axis=1) >= 0.5
+        rows[~row_contact & kept["seen"]] = ROW_FREE
     filled = _fill_gaps(rows, fit.slat_gap_m, np.linalg.norm(grid[-1, 0] - grid[0, 0]))
     # upright, a backrest that holds the lower half of the back (a lumbar backrest) or its
     # upper half (above a gap over the seat) holds the trunk; leaning back farther, the
@@ -1099,8 +1124,10 @@ def _fit_back(found, reclines, dist, local, local_rows, space, body, params, fit
             reasons.append(f"backrest too small: it holds {support:.0%} of the observed "
                            f"rows of {part} (sacrum to shoulder blades), less than D_min "
                            f"{params.d_min:g}")
+        if "frame" not in kept:
+            kept["frame"] = _back_frame(Wg, R, n_world, near, h)
         height, width, top, back_rows, depth = _surface_extent(
-            Wg, contact, n_world, R, dist, local, local_rows, h, body, params, places)
+            kept["frame"], Wg, contact, near.dist, near.rows, body, params, places)
         h_max = params.d_max * d.acromion_height_sitting_m
         w_max = params.d_max * d.shoulder_breadth_m * places
         depth_max = params.d_max * d.buttock_popliteal_length_m
@@ -1204,23 +1231,34 @@ def _fill_gaps(rows, gap_m, length_m):
 def _row_width(comp, rows, cols):
     """Median width (cells) of the surface across the rows where it touches the back.
 
-    Per touching row, the run of surface cells (gaps of one cell bridged) that holds the
-    contact: the arms of an armchair or a sofa widen the surface only in the rows at
-    their height, a wall widens every row.
+    Per touching row, the run of surface cells (gaps of up to two cells bridged: a
+    closing with three cells) that holds the contact: the arms of an armchair or a sofa
+    widen the surface only in the rows at their height, a wall widens every row.
     """
-    widths = []
-    for i in np.unique(rows):
-        line = comp[i]
-        line = line | ndimage.binary_closing(line, structure=np.ones(3, dtype=bool))
-        lab, _ = ndimage.label(line)
-        ids = {int(v) for v in lab[cols[rows == i]] if v}
-        if not ids:
-            continue
-        widths.append(max(int((lab == k).sum()) for k in ids))
-    if not widths:
+    # the closing of every row at once (outside the image is empty, as in ndimage's)
+    dil = comp.copy()
+    dil[:, 1:] |= comp[:, :-1]
+    dil[:, :-1] |= comp[:, 1:]
+    ero = dil.copy()
+    ero[:, 1:] &= dil[:, :-1]
+    ero[:, :-1] &= dil[:, 1:]
+    ero[:, [0, -1]] = False
+    line = comp | ero
+    # the runs of each row, numbered through the image (a run never crosses a row)
+    start = line.copy()
+    start[:, 1:] &= ~line[:, :-1]
+    run = np.cumsum(start.ravel()).reshape(line.shape) * line
+    hit = run[rows, cols]
+    keep = hit > 0
+    if not keep.any():
         jj = np.nonzero(comp)[1]
         return int(jj.max() - jj.min() + 1)
-    return float(np.median(widths))
+    length = np.bincount(run.ravel())[hit[keep]]
+    r = rows[keep]
+    order = np.argsort(r, kind="stable")
+    r, length = r[order], length[order]
+    firsts = np.flatnonzero(np.r_[True, r[1:] != r[:-1]])
+    return float(np.median(np.maximum.reduceat(length, firsts)))
 
 
 def _no_surface():
@@ -1228,29 +1266,50 @@ def _no_surface():
     return float("nan"), float("nan"), float("nan"), np.zeros(0, dtype=np.int64), 0.0
 
 
-def _surface_extent(Wg, contact, n_world, R, dist, local, local_rows, h, body, params, places):
+def _back_frame(Wg, R, n_world, near, h):
+    """What :func:`_surface_extent` reads of a back whatever D_max is: the back's
+    frame, the occupied voxels in it, and the points of the neighbourhood in the slab
+    around the back's contact plane (not yet cut to D_max's height and width). None
+    where nothing is occupied.
+    """
+    c = near.occupied_centres()
+    if not len(c):
+        return None
+    origin = Wg[0].mean(axis=0)            # lumbar row, centre
+    up_b = Wg[-1].mean(axis=0) - origin
+    up_b /= np.linalg.norm(up_b)
+    lat = R[:, 1]
+    rel = c - origin
+    back = np.r_[np.asarray(n_world, dtype=np.float64)[:2], 0.0]
+    back /= max(np.linalg.norm(back), 1e-9)     # behind the back, level (it may recline)
+    z_lumbar = origin[2] - h
+    relp = near.points - origin
+    sp = relp @ up_b + z_lumbar
+    yp = relp @ lat
+    npn = relp @ (-n_world)
+    pre = np.flatnonzero((npn >= -0.05) & (npn <= 0.04) & (sp >= 0.08))
+    return {"origin": origin, "up_b": up_b, "lat": lat, "z_lumbar": z_lumbar, "back": back,
+            "h": h,
+            "s": rel @ up_b, "y": rel @ lat,
+            "n": rel @ (-n_world),           # positive: in front of the back (into the body)
+            "dz": c[:, 2] - h, "behind": rel @ back,
+            "pre": pre, "sp": sp[pre], "yp": yp[pre]}
+
+
+def _surface_extent(frame, Wg, contact, dist, local_rows, body, params, places):
     """Top above the seat, width and depth at the top of the connected surface that
-    touches the back.
+    touches the back (``frame``: :func:`_back_frame`).
 
     The occupied voxels in a slab around the back's contact plane are projected onto
     that plane (height along the back x width across it); the connected pieces that hold
     a contact make the surface. A curved part (a wingback's wings, a sofa's arms) leaves
     the slab within a few centimetres; a wall does not.
     """
-    d = body.dimensions
-    origin = Wg[0].mean(axis=0)            # lumbar row, centre
-    up_b = Wg[-1].mean(axis=0) - origin
-    up_b /= np.linalg.norm(up_b)
-    lat = R[:, 1]
-    occ = np.argwhere(dist.occupied)
-    if not len(occ):
+    if frame is None:
         return _no_surface()
-    c = dist.centres(occ)
-    rel = c - origin
-    s = rel @ up_b
-    y = rel @ lat
-    n = rel @ (-n_world)                   # positive: in front of the back (into the body)
-    z_lumbar = origin[2] - h
+    d = body.dimensions
+    origin, up_b, lat, z_lumbar = frame["origin"], frame["up_b"], frame["lat"], frame["z_lumbar"]
+    s, y, n = frame["s"], frame["y"], frame["n"]
     cellm = dist.voxel_m
     s_top = params.d_max * d.acromion_height_sitting_m + 0.15
     half_w = params.d_max * d.shoulder_breadth_m * places / 2 + 0.15
@@ -1270,33 +1329,28 @@ def _surface_extent(Wg, contact, n_world, R, dist, local, local_rows, h, body, p
     rp = pts - origin
     ps = np.clip(np.floor((rp @ up_b + z_lumbar) / cellm).astype(np.int64), 0, shape[0] - 1)
     py = np.clip(np.floor((rp @ lat + half_w) / cellm).astype(np.int64), 0, shape[1] - 1)
-    near = set()
-    for a, b in zip(ps, py, strict=True):
-        win = lab[max(a - 2, 0):a + 3, max(b - 2, 0):b + 3]
-        near.update(int(v) for v in np.unique(win) if v)
-    if not near:
+    # the pieces within two cells of a contact
+    mark = np.zeros(shape, dtype=bool)
+    mark[ps, py] = True
+    near = np.unique(lab[ndimage.binary_dilation(mark, structure=np.ones((5, 5), dtype=bool))])
+    near = near[near > 0]
+    if not len(near):
         return _no_surface()
-    comp = np.isin(lab, list(near))
+    comp = np.isin(lab, near)
     ii, jj = np.nonzero(comp)
     height = (ii.max() + 1) * cellm
     width = _row_width(comp, ps, py) * cellm
     # the cloud's points on it
-    relp = local - origin
-    sp = relp @ up_b + z_lumbar
-    yp = relp @ lat
-    npn = relp @ (-n_world)
-    inslab = (npn >= -0.05) & (npn <= 0.04) & (sp >= 0.08) & (sp <= s_top) & (np.abs(yp) <= half_w)
+    sp, yp = frame["sp"], frame["yp"]
+    inslab = (sp <= s_top) & (np.abs(yp) <= half_w)
     a_ = np.clip(np.floor(sp[inslab] / cellm).astype(np.int64), 0, shape[0] - 1)
     b_ = np.clip(np.floor((yp[inslab] + half_w) / cellm).astype(np.int64), 0, shape[1] - 1)
     on = comp[a_, b_]
-    back_rows = np.sort(local_rows[np.flatnonzero(inslab)[on]])
-    top = float(h + height)
+    back_rows = np.sort(local_rows[frame["pre"][inslab][on]])
+    top = float(frame["h"] + height)
     # how far the surface's top goes on behind the back: a sofa's back ends within a few
     # tens of centimetres, a bed's side or foot carries the mattress behind it
-    back = np.r_[np.asarray(n_world, dtype=np.float64)[:2], 0.0]
-    back /= max(np.linalg.norm(back), 1e-9)     # behind the back, level (it may recline)
-    dz = c[:, 2] - h
-    behind = rel @ back
+    back, dz, behind = frame["back"], frame["dz"], frame["behind"]
     near_top = (np.abs(y) <= d.shoulder_breadth_m / 2) & (behind >= -0.04) \
         & (dz >= height - 0.10) & (dz <= height + 0.10)
     k = np.unique(np.floor(np.maximum(behind[near_top], 0.0) / cellm).astype(np.int64))
