@@ -24,3 +24,40 @@ def test_row_norms_are_numpys_to_the_bit():
     x = rng.normal(size=(5000, 3)) * rng.uniform(1e-3, 1e3, size=(5000, 1))
     x[::11, 1] = np.nan
     assert np.array_equal(row_norms(x), np.linalg.norm(x, axis=1), equal_nan=True)
+
+
+def test_backprojection_is_the_pinhole_formula_and_missing_depth_is_nan():
+    from affordances.cloud import Intrinsics
+
+    rng = np.random.default_rng(2)
+    depth = rng.uniform(0.4, 6.0, size=(48, 64))
+    depth[rng.random(depth.shape) < 0.2] = 0.0
+    depth[3, 5] = np.nan
+    k = Intrinsics(64, 48, 57.0, 58.5, 31.2, 24.9)
+    pts = k.backproject(depth)
+    z = np.where(depth > 0, depth, np.nan)
+    u, v = np.meshgrid(np.arange(64.0), np.arange(48.0))
+    want = np.stack([(u - k.cx) * z / k.fx, (v - k.cy) * z / k.fy, z], axis=-1).reshape(-1, 3)
+    assert pts.shape == (48 * 64, 3) and pts.flags.c_contiguous
+    assert np.array_equal(pts, want, equal_nan=True)
+    assert np.isnan(pts[3 * 64 + 5]).all() and np.isnan(pts[(depth == 0).ravel()]).all()
+
+
+def test_check_points_names_infinite_and_nan_values_and_keeps_nan_rows_where_allowed():
+    import pytest
+
+    from affordances.cloud import check_points
+    from affordances.errors import InputError
+
+    with pytest.raises(InputError, match="infinite"):
+        check_points([[0.0, 0.0, -np.inf]], allow_nan=True)
+    with pytest.raises(InputError, match="infinite"):
+        check_points([[np.nan, 0.0, np.inf]], allow_nan=True)
+    with pytest.raises(InputError, match="NaN"):
+        check_points([[np.nan, 0.0, 1.0]])
+    with pytest.raises(InputError, match=r"shape \(N, 3\)"):
+        check_points([[0.0, 1.0]])
+    assert np.isnan(check_points([[np.nan] * 3], allow_nan=True)).all()
+    assert check_points(np.zeros((0, 3))).shape == (0, 3)
+    big = check_points([[1e308, 1e308, -1e308], [1e308, 1e308, -1e308]])
+    assert np.isfinite(big).all()

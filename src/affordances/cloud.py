@@ -86,10 +86,12 @@ def check_points(points, name="points", *, allow_nan=False):
     arr = np.ascontiguousarray(points, dtype=np.float64)
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise InputError(f"{name} must have shape (N, 3), got {arr.shape}")
-    if np.isinf(arr).any():
-        raise InputError(f"{name} contains infinite values")
-    if not allow_nan and np.isnan(arr).any():
-        raise InputError(f"{name} contains NaN values")
+    if arr.size:
+        # reductions, not masks: a (N, 3) bool temporary of a VGA frame costs fresh pages
+        if np.fmax.reduce(arr, axis=None) == np.inf or np.fmin.reduce(arr, axis=None) == -np.inf:
+            raise InputError(f"{name} contains infinite values")
+        if not allow_nan and np.isnan(np.maximum.reduce(arr, axis=None)):
+            raise InputError(f"{name} contains NaN values")
     return arr
 
 
@@ -167,9 +169,14 @@ class Intrinsics:
         z = np.where(depth > 0, depth, np.nan)
         u = np.arange(self.width, dtype=np.float64)[None, :]
         v = np.arange(self.height, dtype=np.float64)[:, None]
-        x = (u - self.cx) * z / self.fx
-        y = (v - self.cy) * z / self.fy
-        return np.stack([x, y, z], axis=-1).reshape(-1, 3)
+        # written into the output: every temporary of a VGA frame costs fresh pages
+        out = np.empty((self.height, self.width, 3))
+        np.multiply(u - self.cx, z, out=out[..., 0])
+        out[..., 0] /= self.fx
+        np.multiply(v - self.cy, z, out=out[..., 1])
+        out[..., 1] /= self.fy
+        out[..., 2] = z
+        return out.reshape(-1, 3)
 
     def project(self, points_cam):
         """Project camera-frame points to pixel coordinates ``(u, v)`` (float), shape (N, 2)."""

@@ -327,3 +327,15 @@ def test_nyu_dining_cells_find_the_chairs_with_backrest(real_data):
         assert "table_1" not in hosts
         if d.affordance == "sitting_with_backrest":
             assert "chairs_all" in hosts
+
+
+def test_rotated_second_moments_are_einsums_numbers():
+    from affordances.geometry._cells import _rotate_sq
+    from affordances.geometry._organized import _pack_sq, _unpack_sq
+
+    rng = np.random.default_rng(3)
+    for m in (1, 7, 4800):
+        sq = _unpack_sq(rng.normal(size=(m, 6)) * rng.uniform(0.1, 10, size=(m, 1)))
+        r = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+        want = _pack_sq(np.einsum("ij,mjk,lk->mil", r, sq, r))
+        assert np.array_equal(_rotate_sq(r, sq), want)

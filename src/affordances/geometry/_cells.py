@@ -56,7 +56,6 @@ from ._organized import (
     GridCells,
     _cell_floor_candidates,
     _check_grid,
-    _pack_sq,
     _unpack_sq,
 )
 from ._planes import Plane, SegmentationParams
@@ -192,10 +191,26 @@ class CellGrid:
         mom = np.empty_like(self.moments)
         mom[:, 0] = self.moments[:, 0]
         mom[:, 1:4] = self.moments[:, 1:4] @ r.T  # about the moved origin: rotation only
-        sq = np.einsum("ij,mjk,lk->mil", r, _unpack_sq(self.moments[:, 4:10]), r)
-        mom[:, 4:10] = _pack_sq(sq)
+        mom[:, 4:10] = _rotate_sq(r, _unpack_sq(self.moments[:, 4:10]))
         return CellGrid(self.shape, self.cell_px, r @ self.origin + t, mom, self.edges,
                         self.centroids @ r.T + t, self.normals @ r.T, self.evals)
+
+
+def _rotate_sq(r, sq):
+    """(M, 6) the upper triangle (as ``_pack_sq`` packs it) of ``r @ sq[m] @ r.T`` for
+    (M, 3, 3) ``sq``: per entry (i, l) the sum over j and k of
+    ``(r[i, j] * sq[m, j, k]) * r[l, k]``, j outer, the sums and products of
+    ``np.einsum("ij,mjk,lk->mil", r, sq, r)`` (the same numbers) a column at a time,
+    several times faster than its three-operand loop."""
+    cols = [[np.ascontiguousarray(sq[:, j, k]) for k in range(3)] for j in range(3)]
+    out = np.empty((len(sq), 6))
+    for c, (i, m) in enumerate(((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))):
+        acc = np.zeros(len(sq))
+        for j in range(3):
+            for k in range(3):
+                acc += (r[i, j] * cols[j][k]) * r[m, k]
+        out[:, c] = acc
+    return out
 
 
 def _kernels():
