@@ -500,15 +500,24 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
         if supported.any():
             si = np.flatnonzero(supported)
             deep_support, deep_parts, deep_width = near.deep()
-            deep[si] = _support_depth(up_tmpl, R[si], t[si], deep_support, lo, cell, fit,
-                                      L_bp, hb,
-                                      params.d_max * L_bp) > params.d_max * L_bp + 1e-9
+            reach = params.d_max * L_bp
+
+            def depth_stage(rows, tmpl=up_tmpl, t=t, si=si, reach=reach, grid=deep_support,
+                            parts=deep_parts):
+                r = si[rows]
+                # the length of the support under the buttocks, looked for up to D_max
+                # thigh lengths behind them; and the deep surface's part under them
+                under = _place(R[r], t[r], np.array([[tmpl.sites["buttock_rear"][0] +
+                                                      L_bp / 6, 0.0, 0.0]]))[:, 0, :2]
+                return (_support_depth(tmpl, R[r], t[r], grid, lo, cell, fit, L_bp, hb,
+                                       reach), _lookup2d(parts, lo[:2], cell, under))
+
+            depth, part = _per_placement(cache, "fit-depth", (*leg_key, reach), n_all, idx[si],
+                                         depth_stage)
+            deep[si] = depth > reach + 1e-9
             # a surface that is deeper than D_max thigh lengths in every direction somewhere
             # (a bed, a pillow or a notch beside the agent notwithstanding)
-            under = _place(R[si], t[si], np.array([[up_tmpl.sites["buttock_rear"][0] +
-                                                    L_bp / 6, 0.0, 0.0]]))[:, 0, :2]
-            part = _lookup2d(deep_parts, lo[:2], cell, under)
-            deep[si] |= deep_width[part] > params.d_max * L_bp + 1e-9
+            deep[si] |= deep_width[part] > reach + 1e-9
         supported &= ~deep
         seen = observed >= fit.min_observed
         base = (n_low <= fit.max_colliding_samples) & supported & seen & ~feet_free
@@ -975,13 +984,14 @@ def _collisions(tmpl, R, t, dist, fit, groups=COLLISION_GROUPS, seat_h=None, exa
     if exact is not None:
         # the voxel field is coarse: a shank crossing a thin surface (a mattress under a
         # pillow, a table top) can pass between voxel means; near ones get the true distance
-        close = legs[None, :] & (dd < (rad + dist.voxel_m)[None, :])
-        if close.any():
-            near_w = np.compress(close.ravel(), W.reshape(-1, 3), axis=0)
-            dd[close] = np.minimum(dd[close], exact.query(near_w, workers=1)[0])
         # however noisy the surface, one the leg's axis passes through collides: some
         # sample lies within half the sample spacing of it
         core = np.where(legs, np.maximum(rad - tol, fit.sample_spacing_m / 2 + 1e-3), rad - tol)
+        # a sample already closer than its core collides whatever the exact distance
+        close = legs[None, :] & (dd < (rad + dist.voxel_m)[None, :]) & (dd >= core[None, :])
+        if close.any():
+            near_w = np.compress(close.ravel(), W.reshape(-1, 3), axis=0)
+            dd[close] = np.minimum(dd[close], exact.query(near_w, workers=1)[0])
         hit = dd < core[None, :]
     else:
         hit = dd < (rad - tol)[None, :]
