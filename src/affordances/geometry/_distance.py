@@ -14,6 +14,7 @@ a quarter of a million voxels), never the whole view or room.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy import ndimage
@@ -59,11 +60,27 @@ class DistanceField:
     def distance(self, points, outside=np.inf):
         """(N,) float64 distance of points to the nearest occupied voxel (``outside``
         for points off the grid)."""
-        return self.nearest(points, outside)[0]
+        return self._lookup(points, outside, ())[0]
 
     def nearest(self, points, outside=np.inf):
         """Distances (N,) and the nearest surface points (N, 3) (NaN off the grid or where
         nothing is occupied)."""
+        d, *q = self._lookup(points, outside, (0, 1, 2))
+        return d, np.stack(q, axis=1)
+
+    def nearest_z(self, points, outside=np.inf):
+        """Distances (N,) and the heights (N,) of the nearest surface points (NaN off the
+        grid or where nothing is occupied): :meth:`nearest` without the other columns."""
+        return self._lookup(points, outside, (2,))
+
+    @cached_property
+    def _nearest_columns(self):
+        # float64 columns of the nearest points: gathered a column at a time (float32 to
+        # float64 is exact, so the same numbers as converting after the gather)
+        flat = self.nearest_m.reshape(-1, 3)
+        return tuple(flat[:, k].astype(np.float64) for k in range(3))
+
+    def _lookup(self, points, outside, keep):
         p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         nx, ny, nz = self.shape
         # one column at a time, and take rather than fancy indexing: the same numbers,
@@ -72,13 +89,19 @@ class DistanceField:
         cols = [np.ascontiguousarray(p[:, k]) for k in range(3)]
         ix, iy, iz = (np.floor((cols[k] - self.origin_m[k]) * inv).astype(np.int64)
                       for k in range(3))
-        inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny) & (iz >= 0) & (iz < nz)
+        # a negative index is a huge unsigned one: one test per axis
+        inside = (ix.view(np.uint64) < nx) & (iy.view(np.uint64) < ny) \
+            & (iz.view(np.uint64) < nz)
         flat = np.where(inside, (ix * ny + iy) * nz + iz, 0)
-        q = self.nearest_m.reshape(-1, 3).take(flat, axis=0).astype(np.float64)
-        q[~inside] = np.nan
-        d = norm3(*(q[:, k] - cols[k] for k in range(3)))
+        q = [c.take(flat) for c in self._nearest_columns]
+        d = norm3(*(q[k] - cols[k] for k in range(3)))
         d = np.where(inside, d, outside)
-        return np.where(np.isnan(d), np.inf, d), q
+        out = [np.where(np.isnan(d), np.inf, d)]
+        outside_rows = ~inside
+        for k in keep:
+            q[k][outside_rows] = np.nan
+            out.append(q[k])
+        return tuple(out)
 
     def centres(self, cells):
         """(N, 3) float64 centres of voxel indices."""

@@ -979,7 +979,7 @@ def _collisions(tmpl, R, t, dist, fit, groups=COLLISION_GROUPS, seat_h=None, exa
     pts, rad, grp, legs, on_seat = _group_samples(tmpl, groups)
     tol = np.array([_tolerance(g, fit) for g in GROUPS])[grp]
     W = _place(R, t, pts)
-    dd, near = dist.nearest(W.reshape(-1, 3))
+    dd, near_z = dist.nearest_z(W.reshape(-1, 3))
     dd = dd.reshape(W.shape[:2])
     if exact is not None:
         # the voxel field is coarse: a shank crossing a thin surface (a mattress under a
@@ -997,7 +997,7 @@ def _collisions(tmpl, R, t, dist, fit, groups=COLLISION_GROUPS, seat_h=None, exa
         hit = dd < (rad - tol)[None, :]
     if seat_h is not None:
         if on_seat.any():
-            nz = near[:, 2].reshape(W.shape[:2])
+            nz = near_z.reshape(W.shape[:2])
             with np.errstate(invalid="ignore"):
                 # the seat itself, not a surface below it (the mattress a pillow lies on)
                 seat = (nz >= seat_h + fit.seat_band_m[0]) & (nz <= seat_h + fit.seat_band_m[1]) \
