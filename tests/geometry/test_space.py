@@ -120,3 +120,18 @@ def test_distance_field_measures_the_distance_to_the_nearest_surface():
     stray = distance_field(np.array([[0.5, 0.5, 0.5]]), [0, 0, 0], [1, 1, 1], voxel_m=0.05,
                            min_count=2)
     assert not stray.occupied.any() and np.isinf(stray.distance([[0.5, 0.5, 0.5]])[0])
+
+
+def test_distance_field_nearest_points_heights_and_distances_agree():
+    grid = np.mgrid[0:1:0.01, 0:1:0.01].reshape(2, -1).T
+    floor = np.c_[grid, np.full(len(grid), 0.2)]         # the plane z = 0.2
+    f = distance_field(floor, [0, 0, 0], [1, 1, 1], voxel_m=0.04)
+    q = np.array([[0.5, 0.5, 0.7], [0.3, 0.6, 0.2], [-0.5, 0.5, 0.5], [0.5, 1.5, 0.5],
+                  [np.nan, 0.5, 0.5]])
+    d, near = f.nearest(q)
+    dz, z = f.nearest_z(q)
+    assert np.array_equal(d, dz) and np.array_equal(d, f.distance(q))
+    assert np.array_equal(near[:, 2], z, equal_nan=True)
+    assert near[0, 2] == pytest.approx(0.2, abs=1e-6) and d[0] == pytest.approx(0.5, abs=0.03)
+    assert np.isinf(d[2:]).all() and np.isnan(near[2:]).all()
+    assert np.isfinite(near[:2]).all()

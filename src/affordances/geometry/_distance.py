@@ -87,8 +87,9 @@ class DistanceField:
         # without the slow passes over (N, 3) rows (this runs for every pose tried)
         inv = 1.0 / self.voxel_m
         cols = [np.ascontiguousarray(p[:, k]) for k in range(3)]
-        ix, iy, iz = (np.floor((cols[k] - self.origin_m[k]) * inv).astype(np.int64)
-                      for k in range(3))
+        with np.errstate(invalid="ignore"):                  # NaN points: off the grid
+            ix, iy, iz = (np.floor((cols[k] - self.origin_m[k]) * inv).astype(np.int64)
+                          for k in range(3))
         # a negative index is a huge unsigned one: one test per axis
         inside = (ix.view(np.uint64) < nx) & (iy.view(np.uint64) < ny) \
             & (iz.view(np.uint64) < nz)
