@@ -398,9 +398,12 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
         The sensor's depth noise at this seat (metres; it grows with the square of the
         range): added to every tolerance, to the seat band and to the contact distance.
     cache : dict, optional
-        Keeps the seat's neighbourhood (its points, distance field and support maps: what
-        no parameter but the fit's own changes), so that fitting the same seat again with
-        other alpha .. D_max (a sweep) does not rebuild it.
+        Keeps what no paper parameter changes, so that fitting the same seat again with
+        other alpha .. D_max (a sweep) does not redo it: the seat's neighbourhood (its
+        points, distance field and support maps), its placements under the widest D_max,
+        and what each placement gives per leg pose (legs, upper body per recline, depth
+        per D_max, the gaps behind the back, the back's surface frame). A parameter set
+        then filters the placements it tries and decides on the kept rows.
 
     Returns
     -------
