@@ -485,15 +485,14 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
         # support under the thighs, the feet over seen-free floor
 
         def legs_stage(rows, tmpl=up_tmpl, t=t):
-            low, _ = _collisions(tmpl, R[rows], t[rows], dist, fit, LOWER_GROUPS, seat_h=h,
-                                 exact=near.exact(legs_top))
-            return (low, *_seat_support(tmpl, R[rows], t[rows], support, lo, cell, space,
-                                        fit, L_bp, hb), _feet_free(tmpl, R[rows], t[rows], space))
+            low, groups = _collisions(tmpl, R[rows], t[rows], dist, fit, LOWER_GROUPS,
+                                      seat_h=h, exact=near.exact(legs_top))
+            return (low.sum(axis=1), _group_any(low, groups),
+                    *_seat_support(tmpl, R[rows], t[rows], support, lo, cell, space, fit, L_bp,
+                                   hb), _feet_free(tmpl, R[rows], t[rows], space))
 
-        low, frac, observed, rear_frac, extent, feet_free = _per_placement(
+        n_low, low_any, frac, observed, rear_frac, extent, feet_free = _per_placement(
             cache, "fit-legs", leg_key, n_all, idx, legs_stage)
-        low_groups = _group_samples(up_tmpl, LOWER_GROUPS)[2]
-        n_low = low.sum(axis=1)
         # the paper's D_min: the seat carries at least D_min of the observed footprint and
         # reaches D_min of the thigh length under both thighs, with both buttocks on it
         supported = (frac >= params.d_min) & (rear_frac >= fit.min_buttock_support) \
@@ -557,7 +556,7 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
         rest &= ~feet_free
         collides = low_hit | (rest & ~free_any)
         fail["collision"] += int((rest & ~free_any).sum())
-        group_hits += (_group_any(low, low_groups) | up_hits)[collides].sum(axis=0)
+        group_hits += (low_any | up_hits)[collides].sum(axis=0)
         vi = np.flatnonzero(valid)
         if not len(vi):
             continue
