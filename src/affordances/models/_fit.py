@@ -440,11 +440,8 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
     if not isinstance(index, PointIndex):
         index = PointIndex(points_world, index)
     key = ("fit-neighbourhood", tuple(cand.plane_ids), h, id(body), fit)
-    near = cache.get(key) if cache is not None else None
-    if near is None:
-        near = _Neighbourhood.around(cand, points_world, index, body, fit)
-        if cache is not None:
-            cache[key] = near
+    near = _kept(cache, key, lambda: _Neighbourhood.around(cand, points_world, index, body,
+                                                           fit))
     lo = near.lo
     dist, support, cell = near.dist, near.support, near.cell_m
 
@@ -452,11 +449,8 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
     # and what a placement gives is kept per placement (_per_placement)
     slack = float(params.knee_slack_m)
     seat_key = (key, tuple(tuple(float(v) for v in f) for f in extra_facings), slack)
-    every = cache.get(("fit-placements", *seat_key)) if cache is not None else None
-    if every is None:
-        every = _placements(cand, fit, slack, extra_facings, L_bp, hb)
-        if cache is not None:
-            cache[("fit-placements", *seat_key)] = every
+    every = _kept(cache, ("fit-placements", *seat_key),
+                  lambda: _placements(cand, fit, slack, extra_facings, L_bp, hb))
     n_all = len(every.angle)
     idx, too_deep = every.select(params, L_bp, hb)
     counts = {"too_deep": too_deep}
@@ -568,7 +562,7 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
                 tmpl = pose_template(body, *leg, reclines[k], spacing_m=fit.sample_spacing_m)
 
                 def unknown_stage(rows, tmpl=tmpl, at=vi[sel], t=t):
-                    pts = tmpl.samples[tmpl.group_mask(COLLISION_GROUPS)]
+                    pts = _group_samples(tmpl, COLLISION_GROUPS)[0]
                     r = at[rows]
                     st = space.classify(_place(R[r], t[r], pts).reshape(-1, 3))
                     return ((st.reshape(len(r), -1) == UNKNOWN).mean(axis=1),)
@@ -600,7 +594,7 @@ def fit_seat(cand, points_world, space, body, params, kin, *, fit=None, extra_fa
         if p not in entries:
             i, leg = int(found["i"][p]), legs[int(found["leg"][p])]
             entries[p] = {
-                "score": float(found["score"][p]), "leg": leg, "i": i, "at": int(idx[i]),
+                "score": float(found["score"][p]), "leg": leg, "at": int(idx[i]),
                 "R": R[i], "t": found["t"][p], "seat_xy": found["seat_xy"][p],
                 "places": max(1, int(float(every.width[idx[i]]) // hb))
                 if params.multi_seat else 1,
@@ -686,10 +680,17 @@ def _per_placement(cache, stage, key, n, idx, compute):
     """
     if cache is None:
         return compute(np.arange(len(idx)))
-    memo = cache.get((stage, *key))
-    if memo is None:
-        memo = cache[(stage, *key)] = _RowMemo(n)
-    return memo.get(idx, compute)
+    return _kept(cache, (stage, *key), lambda: _RowMemo(n)).get(idx, compute)
+
+
+def _kept(store, key, make):
+    """``store[key]``, made by ``make()`` on first use (``store`` None: made, not kept)."""
+    if store is None:
+        return make()
+    hit = store.get(key)
+    if hit is None:
+        hit = store[key] = make()
+    return hit
 
 
 def _sweep_reclines(entries, reclines, dist, body, fit, h, memo):
@@ -960,15 +961,14 @@ def _group_any(hit, group):
 def _group_samples(tmpl, groups):
     """A template's samples of some groups: points, radii, groups, and which are legs
     (shank, foot) and which rest on the seat; kept on the (cached, immutable) template."""
-    memo = tmpl.__dict__.setdefault("_group_samples", {})
-    key = tuple(groups)
-    if key not in memo:
+    def make():
         mask = tmpl.group_mask(groups)
         grp = tmpl.group[mask]
-        memo[key] = (tmpl.samples[mask], tmpl.radius_m[mask], grp,
-                     np.isin(grp, [GROUPS.index("shank"), GROUPS.index("foot")]),
-                     np.isin(grp, [GROUPS.index(g) for g in SEAT_GROUPS]))
-    return memo[key]
+        return (tmpl.samples[mask], tmpl.radius_m[mask], grp,
+                np.isin(grp, [GROUPS.index("shank"), GROUPS.index("foot")]),
+                np.isin(grp, [GROUPS.index(g) for g in SEAT_GROUPS]))
+
+    return _kept(tmpl.__dict__.setdefault("_group_samples", {}), tuple(groups), make)
 
 
 def _collisions(tmpl, R, t, dist, fit, groups=COLLISION_GROUPS, seat_h=None, exact=None):
@@ -1046,14 +1046,14 @@ def _back_grid(tmpl, body, fit):
     above the buttocks) to the shoulder blades (``back_upper``). Kept on the (cached,
     immutable) template.
     """
-    memo = tmpl.__dict__.setdefault("_back_grid", {})
-    key = (id(body), fit.back_rows, fit.back_cols, fit.sacrum_height)
-    if key not in memo:
+    def make():
         grid, n_out = _back_grid_of(tmpl, body, fit)
         grid.setflags(write=False)
         n_out.setflags(write=False)
-        memo[key] = (grid, n_out)
-    return memo[key]
+        return grid, n_out
+
+    return _kept(tmpl.__dict__.setdefault("_back_grid", {}),
+                 (id(body), fit.back_rows, fit.back_cols, fit.sacrum_height), make)
 
 
 def _back_grid_of(tmpl, body, fit):
@@ -1087,8 +1087,7 @@ def _fit_back(found, reclines, near, space, body, params, fit, h, memo):
     contact = e["contacts"][k]
     R, t, places = e["R"], e["t"], e["places"]
     cache, seat_key, _ = memo
-    kept = {} if cache is None else cache.setdefault(
-        ("fit-back", *seat_key, e["leg"], e["at"], float(reclines[k])), {})
+    kept = _kept(cache, ("fit-back", *seat_key, e["leg"], e["at"], float(reclines[k])), dict)
     a2w = _a2w(R, t)
     grid, n_out = _back_grid(tmpl, body, fit)
     Wg = grid @ R.T + t
