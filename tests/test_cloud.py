@@ -26,6 +26,21 @@ def test_row_norms_are_numpys_to_the_bit():
     assert np.array_equal(row_norms(x), np.linalg.norm(x, axis=1), equal_nan=True)
 
 
+def test_finite_rows_are_numpys_to_the_bit():
+    from affordances._array import finite_rows
+
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(5000, 3))
+    x[rng.random(x.shape) < 0.1] = np.nan
+    x[::13, 2] = np.inf
+    x[::17, 0] = -np.inf
+    want = np.isfinite(x).all(axis=1)
+    assert want.sum() < 4000 and want.any()
+    assert np.array_equal(finite_rows(x), want)
+    assert np.array_equal(finite_rows(x[::3]), want[::3])       # a strided view
+    assert finite_rows(np.zeros((0, 3))).shape == (0,)
+
+
 def test_backprojection_is_the_pinhole_formula_and_missing_depth_is_nan():
     from affordances.cloud import Intrinsics
 

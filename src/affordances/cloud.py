@@ -19,6 +19,7 @@ from functools import cached_property
 
 import numpy as np
 
+from ._array import finite_rows
 from .errors import EmptyCloudError, InputError
 
 __all__ = ["Intrinsics", "PointCloud", "check_points", "transform_points"]
@@ -241,7 +242,7 @@ class PointCloud:
     @cached_property
     def valid(self):
         """(N,) bool: rows that hold a measurement."""
-        return np.isfinite(self.points).all(axis=1)
+        return finite_rows(self.points)
 
     @cached_property
     def n_valid(self):

@@ -122,6 +122,37 @@ def test_distance_field_measures_the_distance_to_the_nearest_surface():
     assert not stray.occupied.any() and np.isinf(stray.distance([[0.5, 0.5, 0.5]])[0])
 
 
+def test_distance_field_holds_the_nearest_occupied_voxels_mean_point():
+    # brute force: for every voxel, the nearest occupied voxel by centres, and the mean
+    # of that voxel's points (a tie is broken by the transform, so voxels with a tie are
+    # compared by their distance only)
+    rng = np.random.default_rng(4)
+    pts = np.r_[rng.uniform([0.1, 0.1, 0.1], [0.3, 0.5, 0.2], (300, 3)),
+                rng.uniform([0.5, 0.2, 0.3], [0.52, 0.4, 0.5], (200, 3))]
+    f = distance_field(pts, [0, 0, 0], [0.6, 0.6, 0.6], voxel_m=0.05, min_count=1)
+    cells, inside = f.cells(pts)
+    assert inside.all()
+    flat = np.ravel_multi_index(cells.T, f.shape)
+    occ = np.unique(flat)
+    mean = np.array([pts[flat == v].mean(axis=0) for v in occ])
+    centres = f.centres(np.argwhere(np.ones(f.shape, dtype=bool)))
+    occ_centres = f.centres(np.array(np.unravel_index(occ, f.shape)).T)
+    d2 = ((centres[:, None, :] - occ_centres[None, :, :]) ** 2).sum(axis=-1)
+    best = d2.min(axis=1)
+    unique = (np.abs(d2 - best[:, None]) < 1e-12).sum(axis=1) == 1
+    got = f.nearest_m.reshape(-1, 3)
+    want = mean[d2.argmin(axis=1)].astype(np.float32)
+    assert unique.sum() > 100
+    assert np.array_equal(got[unique], want[unique])
+    # every voxel's point is one of the means, at its nearest occupied voxel's distance
+    owner = np.argmin(np.abs(got[:, None, :] - mean[None].astype(np.float32)).sum(-1), axis=1)
+    assert np.allclose(got, mean[owner].astype(np.float32))
+    assert np.allclose(d2[np.arange(len(owner)), owner], best)
+    # the columns are what lookups read: the same numbers
+    assert all(np.array_equal(f.nearest_xyz_m[k], got[:, k].astype(np.float64))
+               for k in range(3))
+
+
 def test_distance_field_nearest_points_heights_and_distances_agree():
     grid = np.mgrid[0:1:0.01, 0:1:0.01].reshape(2, -1).T
     floor = np.c_[grid, np.full(len(grid), 0.2)]         # the plane z = 0.2

@@ -49,7 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._array import row_norms
+from .._array import finite_rows, row_norms
 from ..errors import InputError, ParameterError
 from ._gravity import _ground_along_up, _ground_from_candidates, ground_from, normalize_up
 from ._organized import (
@@ -742,7 +742,7 @@ def estimate_ground_cells(cells, points, grid_shape, *, up=None, floor_height_m=
             # of every sample_px-th pixel decide, as estimate_ground_organized does
             # (NoFloorError where they do not show a floor either)
             sub = points.reshape(h, w, 3)[::sample_px, ::sample_px].reshape(-1, 3)
-            sub = sub[np.isfinite(sub).all(axis=1)]
+            sub = sub[finite_rows(sub)]
             scale = float(sample_px * sample_px)
             return _ground_along_up(sub, up, None, forward, refine_up_deg, seed, scale=scale,
                                     min_points=max(20, int(200 / scale)), num_iterations=100)
@@ -756,7 +756,7 @@ def estimate_ground_cells(cells, points, grid_shape, *, up=None, floor_height_m=
                      variation, usable, cells.moments, cells.origin)
     candidates = _cell_floor_candidates(grid, np.random.default_rng(seed))
     sub = points.reshape(h, w, 3)[::sample_px, ::sample_px].reshape(-1, 3)
-    sub = sub[np.isfinite(sub).all(axis=1)]
+    sub = sub[finite_rows(sub)]
     return _ground_from_candidates(candidates, sub, forward, floor_height_m, max_tilt_deg,
                                   min_sensor_height_m, max_sensor_height_m,
                                   scale=float(sample_px * sample_px))

@@ -35,16 +35,24 @@ class DistanceField:
         Corner of voxel (0, 0, 0), in the frame of the points it was built from.
     voxel_m : float
     occupied : (X, Y, Z) bool
-    nearest_m : (X, Y, Z, 3) float32
-        For each voxel, the mean of the points in the nearest occupied voxel (by voxel
-        centres; NaN everywhere when nothing is occupied). Distances are measured to it,
-        so they are exact to the points' spread within a voxel, not to the voxel size.
+    nearest_xyz_m : tuple of three (X * Y * Z,) float64
+        For each voxel (in C order), the x, y and z of the mean of the points in the
+        nearest occupied voxel (by voxel centres; NaN everywhere when nothing is
+        occupied), rounded to float32. Distances are measured to it, so they are exact to
+        the points' spread within a voxel, not to the voxel size. Kept as columns because
+        every lookup reads them a column at a time.
     """
 
     origin_m: np.ndarray
     voxel_m: float
     occupied: np.ndarray
-    nearest_m: np.ndarray
+    nearest_xyz_m: tuple
+
+    @cached_property
+    def nearest_m(self):
+        """(X, Y, Z, 3) float32: :attr:`nearest_xyz_m` as one array."""
+        return np.stack(self.nearest_xyz_m, axis=-1).astype(np.float32).reshape(
+            self.shape + (3,))
 
     @property
     def shape(self):
@@ -73,13 +81,6 @@ class DistanceField:
         grid or where nothing is occupied): :meth:`nearest` without the other columns."""
         return self._lookup(points, outside, (2,))
 
-    @cached_property
-    def _nearest_columns(self):
-        # float64 columns of the nearest points: gathered a column at a time (float32 to
-        # float64 is exact, so the same numbers as converting after the gather)
-        flat = self.nearest_m.reshape(-1, 3)
-        return tuple(flat[:, k].astype(np.float64) for k in range(3))
-
     def _lookup(self, points, outside, keep):
         p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         nx, ny, nz = self.shape
@@ -94,7 +95,7 @@ class DistanceField:
         inside = (ix.view(np.uint64) < nx) & (iy.view(np.uint64) < ny) \
             & (iz.view(np.uint64) < nz)
         flat = np.where(inside, (ix * ny + iy) * nz + iz, 0)
-        q = [c.take(flat) for c in self._nearest_columns]
+        q = [c.take(flat) for c in self.nearest_xyz_m]
         d = norm3(*(q[k] - cols[k] for k in range(3)))
         d = np.where(inside, d, outside)
         out = [np.where(np.isnan(d), np.inf, d)]
@@ -158,15 +159,22 @@ def distance_field(points, lo_m, hi_m, *, voxel_m=0.03, min_count=2):
     n_vox = int(np.prod(shape))
     counts = np.bincount(flat, minlength=n_vox)
     occupied = (counts >= max(1, int(min_count))).reshape(tuple(shape))
-    nearest = np.full(tuple(shape) + (3,), np.nan, dtype=np.float32)
     if occupied.any():
-        pts = np.compress(ok, p, axis=0)
-        mean = np.stack([np.bincount(flat, weights=pts[:, k], minlength=n_vox)
-                         for k in range(3)], axis=1) / np.maximum(counts, 1)[:, None]
         idx = ndimage.distance_transform_edt(~occupied, return_distances=False,
                                              return_indices=True)
-        owner = np.ravel_multi_index(tuple(idx.reshape(3, -1)), tuple(shape))
-        nearest = mean.take(owner, axis=0).astype(np.float32).reshape(tuple(shape) + (3,))
+        # the owner's flat index by the grid's own arithmetic (int64: a grid holds at
+        # most 20 million voxels, but the products are formed before the check would)
+        owner = (idx[0].astype(np.int64) * shape[1] + idx[1]) * shape[2] + idx[2]
+        owner = owner.reshape(-1)
+        denom = np.maximum(counts, 1)
+        # each voxel's mean point, rounded to float32 before it is spread to the voxels
+        # it owns: the same numbers as rounding after, at a third of the bytes moved
+        nearest = tuple(
+            (np.bincount(flat, weights=p[ok, k], minlength=n_vox) / denom)
+            .astype(np.float32).astype(np.float64).take(owner) for k in range(3))
+    else:
+        nearest = tuple(np.full(n_vox, np.nan) for _ in range(3))
     occupied.setflags(write=False)
-    nearest.setflags(write=False)
+    for c in nearest:
+        c.setflags(write=False)
     return DistanceField(lo, float(voxel_m), occupied, nearest)

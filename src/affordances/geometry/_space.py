@@ -32,7 +32,7 @@ from typing import Protocol
 
 import numpy as np
 
-from .._array import row_norms
+from .._array import finite_rows, row_norms
 from ..cloud import Intrinsics, transform_points
 from ..errors import InputError
 
@@ -171,7 +171,7 @@ class OccupancySpace:
 
     def __post_init__(self):
         p = np.asarray(self.points, dtype=np.float64)
-        p = p[np.isfinite(p).all(axis=1)]
+        p = p[finite_rows(p)]
         keys = np.unique(_voxel_keys(p, self.voxel_m))
         object.__setattr__(self, "_keys", keys)
         lo = p.min(axis=0) if len(p) else np.zeros(3)
@@ -249,7 +249,7 @@ def depth_space(cloud):
 
 
 def _fit_intrinsics(points_cam, h, w, max_error_px=0.5):
-    valid = np.flatnonzero(np.isfinite(points_cam).all(axis=1) & (points_cam[:, 2] > 0))
+    valid = np.flatnonzero(finite_rows(points_cam) & (points_cam[:, 2] > 0))
     if len(valid) < 100:
         return None
     step = max(1, len(valid) // 20000)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._array import finite_rows
 from ..cloud import PointCloud
 from ..errors import EmptyCloudError, FileFormatError, ParameterError, UnitsError
 from ._files import existing_file, load_npy, o3d_read_point_cloud
@@ -69,7 +70,7 @@ def _read_npy(path):
     colors = None
     if flat.shape[1] == 6:
         rgb = flat[:, 3:]
-        have = np.isfinite(points).all(axis=1) & np.isfinite(rgb).all(axis=1)
+        have = finite_rows(points) & finite_rows(rgb)
         rgb = np.where(have[:, None], rgb, 0.0)
         top = rgb.max() if rgb.size else 0.0
         if rgb.min() < 0 or top > 255:
@@ -102,7 +103,7 @@ def finish_points(points_m, colors, grid_shape):
     In an organised cloud non-finite rows and (0, 0, 0) rows (what some drivers write for
     "no measurement") become NaN rows; an unorganised cloud keeps only finite rows.
     """
-    finite = np.isfinite(points_m).all(axis=1)
+    finite = finite_rows(points_m)
     if grid_shape is not None:
         missing = ~finite | (points_m == 0).all(axis=1)
         points_m = np.where(missing[:, None], np.nan, points_m)
@@ -202,7 +203,7 @@ def guess_units(points):
         Median distance of the valid points from their median, in the points' unit.
     """
     pts = np.asarray(points, dtype=np.float64)
-    pts = pts[np.isfinite(pts).all(axis=1)]
+    pts = pts[finite_rows(pts)]
     if len(pts) == 0:
         return "m", 0.0
     spread = float(np.median(np.linalg.norm(pts - np.median(pts, axis=0), axis=1)))

@@ -281,8 +281,10 @@ class PointIndex:
         order = np.argsort(key, kind="stable")
         self.points = points_world
         self.rows = rows[order]
-        # the points' coordinates in bucket order, a contiguous column each
-        self._xyz = tuple(np.ascontiguousarray(points_world[self.rows, k]) for k in range(3))
+        # the points' coordinates in bucket order, a contiguous column each (gathered from
+        # a contiguous copy of the column: a gather down an (N, 3) array is slower)
+        self._xyz = tuple(np.ascontiguousarray(points_world[:, k]).take(self.rows)
+                          for k in range(3))
         self.starts = np.searchsorted(key[order], np.arange(self.shape[0] * self.shape[1] + 1))
 
     def crop(self, lo, hi):

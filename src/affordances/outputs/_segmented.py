@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._array import finite_rows
+
 __all__ = ["P1_COLOR", "P2_COLOR", "REST_COLOR", "segment_colors", "extend_to_floor"]
 
 P1_COLOR = np.array([0.12, 0.35, 0.95])  # sitting without backrest: blue, as in the paper
@@ -44,7 +46,7 @@ def extend_to_floor(points_world, result, *, floor_clearance_m=0.03):
         Rows of the cloud.
     """
     p1, p2 = [result.p1], [result.p2]
-    finite = np.isfinite(points_world).all(axis=1)
+    finite = finite_rows(points_world)
     rows = np.flatnonzero(finite)
     pts = points_world[rows]
     c2w = result.cloud2world
