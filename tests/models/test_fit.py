@@ -277,21 +277,6 @@ def test_no_capsule_of_a_fitted_body_lies_in_the_scene():
             assert d >= cap.radius_m - tol - 0.03, cap.name
 
 
-def test_point_index_crops_exactly_the_points_in_a_box():
-    from affordances.models import PointIndex
-
-    rng = np.random.default_rng(0)
-    pts = rng.uniform(-3, 3, (50000, 3))
-    pts[::7] = np.nan  # an organised cloud's missing pixels
-    index = PointIndex(pts, np.flatnonzero(np.isfinite(pts[:, 0])))
-    for lo, hi in (([-1.0, 0.5, -2.0], [0.7, 2.2, 1.5]), ([2.9, 2.9, -3], [5, 5, 5]),
-                   ([-9, -9, -9], [-8, -8, -8])):
-        lo, hi = np.array(lo), np.array(hi)
-        with np.errstate(invalid="ignore"):
-            ref = np.flatnonzero(np.all((pts >= lo) & (pts <= hi), axis=1))
-        assert np.array_equal(index.crop(lo, hi), ref)
-
-
 def test_night_stand_beside_a_bed_only_faces_the_room():
     rng = np.random.default_rng(11)
     bed = CATALOG["bed"](rng, mattress_top_m=0.5)             # 2.12 m along x, 1.76 m wide

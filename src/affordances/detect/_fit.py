@@ -14,7 +14,8 @@ import time
 
 import numpy as np
 
-from ..models import Check, FitParams, PointIndex, fit_seat, seat_candidates, sitting_kinematics
+from ..geometry import PointIndex
+from ..models import Check, FitParams, fit_seat, seat_candidates, sitting_kinematics
 from ._algorithm import _memo
 from ._result import (
     WITH_BACKREST,

@@ -32,6 +32,7 @@ from ._merge import MergeParams, merge_planes  # noqa: E402
 __all__ += ["MergeParams", "merge_planes"]
 
 from ._distance import DistanceField, distance_field  # noqa: E402
+from ._index import PointIndex  # noqa: E402
 from ._space import (  # noqa: E402
     FREE,
     OCCUPIED,
@@ -46,7 +47,7 @@ from ._space import (  # noqa: E402
     virtual_depth_space,
 )
 
-__all__ += ["DistanceField", "distance_field", "FREE", "OCCUPIED", "UNKNOWN", "Space",
+__all__ += ["DistanceField", "distance_field", "PointIndex", "FREE", "OCCUPIED", "UNKNOWN", "Space",
             "DepthSpace", "OccupancySpace", "TransformedSpace", "depth_space",
             "virtual_depth_space", "space_from_cloud", "surface_margin_m"]
 

@@ -41,12 +41,12 @@ from ._rules import (
 __all__ += ["HOLOTOOLKIT_RULES", "RulesConstants", "RuleSeat", "check_sittable_rule",
             "check_back_rule", "find_rule_seats", "surface_area_m2"]
 
+from ..geometry import PointIndex  # noqa: E402 (re-exported: fit_seat takes one)
 from ._fit import (  # noqa: E402
     ROW_FREE,
     ROW_SUPPORTED,
     ROW_UNKNOWN,
     BackFit,
-    PointIndex,
     SeatFit,
     fit_seat,
 )

@@ -39,12 +39,12 @@ from scipy.spatial import cKDTree
 
 from .._array import quantiles
 from ..agent import GROUPS
-from ..geometry import FREE, UNKNOWN, distance_field
+from ..geometry import FREE, UNKNOWN, PointIndex, distance_field
 from ._check import Check
 from ._fit_body import COLLISION_GROUPS, SEAT_GROUPS, pose_template
 from ._fit_params import FitParams
 
-__all__ = ["SeatFit", "BackFit", "fit_seat", "PointIndex", "ROW_UNKNOWN", "ROW_FREE",
+__all__ = ["SeatFit", "BackFit", "fit_seat", "ROW_UNKNOWN", "ROW_FREE",
            "ROW_SUPPORTED"]
 
 UP = np.array([0.0, 0.0, 1.0])
@@ -249,62 +249,6 @@ def _lookup2d(grid, lo_xy, cell_m, xy):
     j = np.floor((xy[..., 1] - lo_xy[1]) * (1.0 / cell_m)).astype(np.int64)
     ok = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
     return np.where(ok, grid.ravel().take(np.where(ok, i * ny + j, 0)), np.zeros((), grid.dtype))
-
-
-class PointIndex:
-    """Rows of a cloud bucketed on a coarse grid in the floor plane, so that the points in a
-    box come out of a few slices instead of a pass over the whole cloud.
-
-    Parameters
-    ----------
-    points_world : (N, 3) float64
-    rows : (M,) int64, optional
-        The rows to index (the finite ones); default: every finite row.
-    cell_m : float
-        Edge of the buckets.
-    """
-
-    def __init__(self, points_world, rows=None, cell_m=0.25):
-        if rows is None:
-            rows = np.flatnonzero(np.isfinite(points_world[:, 0]))
-        rows = np.asarray(rows, dtype=np.int64)
-        # one contiguous column at a time: reductions down an (N, 3) array's rows are slow
-        x, y = points_world[rows, 0], points_world[rows, 1]
-        self.cell_m = float(cell_m)
-        self.origin = np.array([x.min(), y.min()]) if len(rows) else np.zeros(2)
-        i = ((x - self.origin[0]) * (1.0 / self.cell_m)).astype(np.int64)
-        j = ((y - self.origin[1]) * (1.0 / self.cell_m)).astype(np.int64)
-        self.shape = (int(i.max()) + 1, int(j.max()) + 1) if len(rows) else (1, 1)
-        key = i * self.shape[1] + j
-        if self.shape[0] * self.shape[1] <= np.iinfo(np.uint16).max:
-            key = key.astype(np.uint16)      # a stable sort of 16-bit keys is a radix sort
-        order = np.argsort(key, kind="stable")
-        self.points = points_world
-        self.rows = rows[order]
-        # the points' coordinates in bucket order, a contiguous column each (gathered from
-        # a contiguous copy of the column: a gather down an (N, 3) array is slower)
-        self._xyz = tuple(np.ascontiguousarray(points_world[:, k]).take(self.rows)
-                          for k in range(3))
-        self.starts = np.searchsorted(key[order], np.arange(self.shape[0] * self.shape[1] + 1))
-
-    def crop(self, lo, hi):
-        """Sorted rows of the points inside the box ``lo`` .. ``hi`` (inclusive)."""
-        # the buckets' own arithmetic, so that a point on a bucket's edge is not lost
-        a = np.floor((np.asarray(lo[:2]) - self.origin) * (1.0 / self.cell_m)).astype(np.int64)
-        b = np.floor((np.asarray(hi[:2]) - self.origin) * (1.0 / self.cell_m)).astype(np.int64)
-        a = np.maximum(a, 0)
-        b = np.minimum(b, np.asarray(self.shape) - 1)
-        if np.any(b < a):
-            return np.zeros(0, dtype=np.int64)
-        spans = [(self.starts[i * self.shape[1] + a[1]], self.starts[i * self.shape[1] + b[1] + 1])
-                 for i in range(a[0], b[0] + 1)]
-        inside = None
-        for k in range(3):
-            c = np.concatenate([self._xyz[k][s:e] for s, e in spans])
-            ok = (c >= lo[k]) & (c <= hi[k])
-            inside = ok if inside is None else inside & ok
-        rows = np.concatenate([self.rows[s:e] for s, e in spans])
-        return np.sort(rows[inside])
 
 
 class _Neighbourhood:
