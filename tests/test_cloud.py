@@ -41,6 +41,22 @@ def test_finite_rows_are_numpys_to_the_bit():
     assert finite_rows(np.zeros((0, 3))).shape == (0,)
 
 
+def test_column_bounds_are_numpys_to_the_bit():
+    from affordances._array import column_bounds
+
+    rng = np.random.default_rng(4)
+    x = rng.normal(size=(3000, 3)) * 1e3
+    ints = rng.integers(-500, 500, size=(3000, 3))
+    with_nan = x.copy()
+    with_nan[17, 1] = np.nan
+    for a in (x, x[:, :2], x[::5], ints, with_nan):
+        lo, hi = column_bounds(a)
+        assert lo.dtype == a.dtype and lo.shape == (a.shape[1],)
+        assert np.array_equal(lo, a.min(axis=0), equal_nan=True)
+        assert np.array_equal(hi, a.max(axis=0), equal_nan=True)
+    assert np.isnan(column_bounds(with_nan)[0][1]) and not np.isnan(column_bounds(x)[0]).any()
+
+
 def test_backprojection_is_the_pinhole_formula_and_missing_depth_is_nan():
     from affordances.cloud import Intrinsics
 

@@ -4,7 +4,24 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["finite_rows", "norm3", "quantiles", "row_norms"]
+__all__ = ["column_bounds", "finite_rows", "norm3", "quantiles", "row_norms"]
+
+
+def column_bounds(x):
+    """``(x.min(axis=0), x.max(axis=0))`` of an (N, K) array, the same values about ten
+    times faster for K = 2 or 3: numpy reduces down the columns of a C-ordered (N, K)
+    array K elements at a time, so a transposed copy is reduced along its rows instead
+    (minima and maxima are exact, so the order does not matter; NaN propagates as in
+    numpy).
+
+    Examples
+    --------
+    >>> lo, hi = column_bounds(np.array([[0.0, 5.0], [2.0, -1.0], [1.0, 3.0]]))
+    >>> lo.tolist(), hi.tolist()
+    ([0.0, -1.0], [2.0, 5.0])
+    """
+    t = np.ascontiguousarray(np.asarray(x).T)
+    return t.min(axis=1), t.max(axis=1)
 
 
 def finite_rows(x):

@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 
+from .._array import column_bounds
 from ..agent import DEFAULT_BODY, forward_kinematics, load_body, sitting_pose
 from ..errors import InputError
 from ..models import (
@@ -157,7 +158,7 @@ def detect_in_environment(env: Environment, params, body, *, input_name=None):
         for vid in vertical:
             v = env.planes[vid]
             v_pts = plane_pts(vid)
-            bounds = _memo(env, ("bounds", vid), lambda p=v_pts: (p.min(axis=0), p.max(axis=0)))
+            bounds = _memo(env, ("bounds", vid), column_bounds, v_pts)
             if not _memo(env, ("near", sid, vid, back_h, params.backrest_gap_m), near_seat,
                          seat, v, v_pts, params, back_height_m=back_h, bounds=bounds):
                 continue

@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 
+from .._array import column_bounds
 from ..geometry import PointIndex
 from ..models import Check, FitParams, fit_seat, seat_candidates, sitting_kinematics
 from ._algorithm import _memo
@@ -41,8 +42,8 @@ def _backrest_facings(env, cands, params, reach_m=0.45):
     vertical = [p for p in env.planes if p.tilt_deg(UP) >= 90.0 - params.vertical_tol_deg]
     for k, c in enumerate(cands):
         centre = c.center
-        lo = c.points_world[:, :2].min(axis=0) - reach_m
-        hi = c.points_world[:, :2].max(axis=0) + reach_m
+        lo, hi = column_bounds(c.points_world[:, :2])
+        lo, hi = lo - reach_m, hi + reach_m
         for v in vertical:
             bc = v.box.center
             if not (np.all(bc[:2] >= lo) and np.all(bc[:2] <= hi)):

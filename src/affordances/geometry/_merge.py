@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .._array import column_bounds
 from ..errors import ParameterError
 from ._planes import make_plane, require_positive
 
@@ -117,8 +118,9 @@ def merge_planes(planes, points_world, *, up=(0.0, 0.0, 1.0), viewpoint=(0.0, 0.
     lo, hi = [], []
     for i in upright:
         pts = points_world[planes[i].index[:: max(1, planes[i].n_points // 64)]]
-        lo.append(pts.min(axis=0))
-        hi.append(pts.max(axis=0))
+        b = column_bounds(pts)
+        lo.append(b[0])
+        hi.append(b[1])
     lo, hi = np.array(lo) - params.max_gap_m, np.array(hi) + params.max_gap_m
     gap = params.max_gap_m
     overlap = np.all((lo[:, None, :] <= hi[None, :, :]) & (lo[None, :, :] <= hi[:, None, :]),

@@ -27,7 +27,7 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse.csgraph import connected_components
 
-from .._array import norm3, row_norms
+from .._array import column_bounds, norm3, row_norms
 from ..errors import InputError, ParameterError
 from ._normals import knn_normals
 from ._pca import pca_box
@@ -229,8 +229,9 @@ def voxel_downsample(points, voxel_size_m, level=None):
         level = np.zeros(len(points), dtype=np.int64)
     size = voxel_size_m * np.exp2(level)[:, None]
     keys = np.floor(points / size).astype(np.int64)
-    keys -= keys.min(axis=0)
-    span = keys.max(axis=0) + 1
+    lo, hi = column_bounds(keys)
+    keys -= lo
+    span = hi - lo + 1
     flat = ((level * span[0] + keys[:, 0]) * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
     _, voxel_of_point, counts = np.unique(flat, return_inverse=True, return_counts=True)
     voxel_of_point = voxel_of_point.ravel()

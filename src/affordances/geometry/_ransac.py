@@ -21,6 +21,7 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse.csgraph import connected_components
 
+from .._array import column_bounds
 from ..errors import ParameterError
 from ._planes import make_plane, require_positive
 
@@ -98,8 +99,9 @@ def connected_pieces(points, gap_m):
     if len(points) == 0:
         return np.zeros(0, dtype=np.int64)
     keys = np.floor(points / gap_m).astype(np.int64)
-    keys -= keys.min(axis=0) - 1  # a margin of one voxel on each side
-    span = keys.max(axis=0) + 2
+    lo, hi = column_bounds(keys)
+    keys -= lo - 1  # a margin of one voxel on each side
+    span = hi - lo + 3
     flat = (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
     uniq, voxel_of_point = np.unique(flat, return_inverse=True)
     voxel_of_point = voxel_of_point.ravel()

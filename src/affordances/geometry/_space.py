@@ -32,7 +32,7 @@ from typing import Protocol
 
 import numpy as np
 
-from .._array import finite_rows, row_norms
+from .._array import column_bounds, finite_rows, row_norms
 from ..cloud import Intrinsics, transform_points
 from ..errors import InputError
 
@@ -174,8 +174,7 @@ class OccupancySpace:
         p = p[finite_rows(p)]
         keys = np.unique(_voxel_keys(p, self.voxel_m))
         object.__setattr__(self, "_keys", keys)
-        lo = p.min(axis=0) if len(p) else np.zeros(3)
-        hi = p.max(axis=0) if len(p) else np.zeros(3)
+        lo, hi = column_bounds(p) if len(p) else (np.zeros(3), np.zeros(3))
         object.__setattr__(self, "_bounds", (lo, hi))
 
     def classify(self, points):

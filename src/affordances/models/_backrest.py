@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._array import column_bounds, quantiles
 from ..agent import forward_kinematics, sitting_pose
 from ._check import Check
 
@@ -113,8 +114,10 @@ def seat_frame(seat_plane, seat_points_world, forward_world):
     along = (seat_points_world - c) @ f
     lateral = (seat_points_world - c) @ y
     if len(along) >= 50:
-        rear = float(np.quantile(along, 0.02))
-        mid = float(np.mean(np.quantile(lateral, [0.02, 0.98])))
+        # _array.quantiles: np.quantile's numbers from one partition (this runs for
+        # every seat and upright plane near it)
+        rear = float(quantiles(along, (0.02,))[0])
+        mid = float(np.mean(np.array(quantiles(lateral, (0.02, 0.98)))))
     else:
         rear = float(along.min())
         mid = (lateral.min() + lateral.max()) / 2
@@ -150,7 +153,7 @@ def near_seat(seat_plane, plane, plane_points_world, params, *, back_height_m, b
     """
     z_seat = seat_plane.centroid[2]
     if bounds is None:
-        bounds = plane_points_world.min(axis=0), plane_points_world.max(axis=0)
+        bounds = column_bounds(plane_points_world)
     lo, hi = bounds
     if hi[2] < z_seat + 0.1 or lo[2] > z_seat + back_height_m:
         return False
@@ -222,7 +225,7 @@ def backrest_geometry(seat_plane, seat_points_world, plane, plane_points_world):
     seat_lat = (seat_points_world - s2w[:3, 3]) @ s2w[:3, 1]
     half_w = float(max(abs(seat_lat.min()), abs(seat_lat.max())))
     seat_x = (seat_points_world - s2w[:3, 3]) @ forward
-    front = float(np.quantile(seat_x, 0.98)) if len(seat_x) >= 20 else float(seat_x.max())
+    front = float(quantiles(seat_x, (0.98,))[0]) if len(seat_x) >= 20 else float(seat_x.max())
     height, width = _upright_extents(plane)
     return BackrestGeometry(n, forward, recline, s2w, local, half_w, front, height, width)
 

@@ -37,7 +37,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from .._array import quantiles
+from .._array import column_bounds, quantiles
 from ..agent import GROUPS
 from ..geometry import FREE, UNKNOWN, PointIndex, distance_field
 from ._check import Check
@@ -267,9 +267,9 @@ class _Neighbourhood:
         d = body.dimensions
         h = float(cand.height_m)
         reach = d.buttock_knee_length_m + d.foot_length_m + 0.1
-        cxy = cand.points_world[:, :2]
-        lo = np.r_[cxy.min(axis=0) - reach, fit.floor_band_m]
-        hi = np.r_[cxy.max(axis=0) + reach, h + d.sitting_height_m + 0.2]
+        cxy_lo, cxy_hi = column_bounds(cand.points_world[:, :2])
+        lo = np.r_[cxy_lo - reach, fit.floor_band_m]
+        hi = np.r_[cxy_hi + reach, h + d.sitting_height_m + 0.2]
         rows = index.crop(lo, hi)
         local = points_world.take(rows, axis=0)
         dist = distance_field(local, lo, hi, voxel_m=fit.voxel_m,
