@@ -151,3 +151,27 @@ def test_clearance_rejects_a_board_above_but_not_a_table_edge():
     assert check_clearance(np.r_[seat, edge], centre, 0.40, params)
     assert check_clearance(np.r_[seat, board], centre, 0.40,
                            params.replace(clearance_m=(0.0, 0.0)))
+
+
+def test_clearance_counts_the_covered_cells_of_the_column():
+    from affordances.models import check_clearance
+
+    params = AffordanceParams()
+    r, (lo, hi) = params.clearance_radius_m, params.clearance_m
+    centre = np.array([1.0, 0.3, 0.40])
+    outcomes = set()
+    for seed, n, x_hi in ((0, 1500, 1.0), (1, 3000, 1.2), (2, 800, 1.1), (3, 3000, 0.93)):
+        rng = np.random.default_rng(seed)
+        # a partial board above the seat: points in part of the trunk's column
+        pts = np.c_[rng.uniform(0.9, x_hi, n), rng.uniform(0.1, 0.5, n),
+                    np.full(n, 0.40 + (lo + hi) / 2)]
+        chk = check_clearance(pts, centre, 0.40, params)
+        d = pts[:, :2] - centre[:2]
+        inside = (d ** 2).sum(axis=1) <= r ** 2
+        want = len(np.unique(np.floor(d[inside] / 0.02).astype(np.int64), axis=0)) \
+            * 0.02 ** 2 / (np.pi * r ** 2)
+        assert chk.values["n_points"] == inside.sum() >= 30
+        assert chk.values["covered"] == pytest.approx(want, rel=1e-12)
+        assert bool(chk) == (want < 1 / 3)
+        outcomes.add(bool(chk))
+    assert outcomes == {True, False}

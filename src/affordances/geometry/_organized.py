@@ -494,7 +494,8 @@ def segment_organized(points, grid_shape, *, params=None, grid=None, up=None,
     viewpoint = np.asarray(viewpoint, dtype=np.float64)
     sample_rows, pixel_sample, _ = _sample_maps(h, w, grid.sample_px)
     sp = points.take(sample_rows, axis=0)
-    valid = ~np.isnan(sp).any(axis=1)
+    # a column at a time: numpy reduces across an (N, 3) array's rows slowly
+    valid = ~(np.isnan(sp[:, 0]) | np.isnan(sp[:, 1]) | np.isnan(sp[:, 2]))
     if valid.sum() < params.k_neighbours:
         return []
     pv = np.compress(valid, sp, axis=0)

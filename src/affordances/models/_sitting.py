@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._array import column_bounds
 from ..agent import forward_kinematics, forward_kinematics_batch, sitting_pose
 from ._check import Check
 
@@ -378,8 +379,11 @@ def check_clearance(points_world, center_world, height_m, params, *, ignore_rows
     # what blocks the trunk covers much of the column's cross-section (a board, a box,
     # a table top); a table's edge over the seat's front or a stray point does not
     cell = 0.02
-    cells = np.unique(np.floor(d[inside] / cell).astype(np.int64), axis=0)
-    covered = len(cells) * cell**2 / (np.pi * r**2)
+    cells = np.floor(d[inside] / cell).astype(np.int64)
+    # distinct cells counted by one integer key each (np.unique over rows is slow)
+    first, last = column_bounds(cells)
+    keys = (cells[:, 0] - first[0]) * (last[1] - first[1] + 1) + (cells[:, 1] - first[1])
+    covered = len(np.unique(keys)) * cell**2 / (np.pi * r**2)
     if covered < 1 / 3:
         return Check(True, (), {"n_points": n, "covered": covered})
     lowest = float(np.min(z[inside]))
