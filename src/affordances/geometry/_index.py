@@ -1,10 +1,9 @@
 """A coarse bucket index over a cloud's floor plane: the points in a box without a pass
 over the whole cloud.
 
-The body fit takes each candidate seat's neighbourhood from it, and the trunk's clearance
-test the column above a seat; on a VGA frame a box of a few buckets holds a tenth of the
-points or less, and a pass over all of them (strided columns of an (N, 3) array) costs
-more than building the index once per frame.
+The body fit takes each candidate seat's neighbourhood from it: several seats of one
+frame share the index, and a seat's box reads only the buckets it overlaps instead of
+passing over every point (strided columns of an (N, 3) array) once per seat.
 """
 
 from __future__ import annotations
